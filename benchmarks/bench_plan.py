@@ -1,0 +1,88 @@
+"""Benchmark: the full default 6-step plan at 1 ms (swing, compensation, preview, IK).
+
+Prints the median wall time over repeated runs of Case 1 (with its M_z^pend fixed point) and
+Case 3 (a single pass). Preview gains are cached after the first call (``preview_gains`` is an
+lru_cache); the cold first call is printed too. If pydrake is installed (extra ``[bench]``), it
+also times Drake's ZmpPlanner on the same ZMP reference and compares the CoM trajectories.
+
+    python benchmarks/bench_plan.py [--repeat 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+import antislip
+from antislip.preview import preview_gains
+
+
+def _time(fn, repeat: int) -> list[float]:
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def bench_drake(plan) -> None:
+    try:
+        from pydrake.planning import ZmpPlanner  # type: ignore
+        from pydrake.trajectories import PiecewisePolynomial  # type: ignore
+    except ImportError:
+        print("drake: not installed (pip install -e .[bench]); skipped")
+        return
+    t = plan.t
+    ref = plan.zmp_pend_ref
+    # Drake plans from a piecewise-polynomial ZMP; use a first-order hold through the samples.
+    knots = np.arange(0, t.size, 10)
+    zmp = PiecewisePolynomial.FirstOrderHold(t[knots], ref[knots].T)
+    zc = plan.config.robot.com_height
+
+    def run():
+        zp = ZmpPlanner()
+        zp.Plan(zmp, np.array([ref[0, 0], ref[0, 1], 0.0, 0.0]), zc)
+        com = zp.get_nominal_com()
+        return np.array([com.value(tk).ravel() for tk in t])
+
+    times = _time(run, 5)
+    com = run()
+    ours = _median_plan_time
+    print(f"drake ZmpPlanner + 1 ms sampling: median {statistics.median(times) * 1e3:.1f} ms")
+    print(f"ratio ours/drake: {ours / statistics.median(times):.3f}")
+    print(f"max |CoM_ours - CoM_drake|: {np.max(np.abs(com[:, :2] - plan.com[:, :2])) * 1e3:.2f} mm")
+
+
+_median_plan_time = float("nan")
+
+
+def main() -> None:
+    global _median_plan_time
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=30)
+    args = ap.parse_args()
+    cfg = antislip.load_config()
+    preview_gains.cache_clear()
+    t0 = time.perf_counter()
+    p1 = antislip.plan(cfg, case=1)
+    cold = time.perf_counter() - t0
+    print(f"samples: {p1.t.size} at {cfg.planner.dt * 1e3:g} ms, {len(p1.timeline.swings)} swings")
+    print(f"case 1 cold (gains computed): {cold * 1e3:.1f} ms")
+    for case in (1, 3):
+        ts = _time(lambda c=case: antislip.plan(cfg, case=c), args.repeat)
+        med = statistics.median(ts)
+        if case == 1:
+            _median_plan_time = med
+            it = p1.summary["mpend_iterations"]
+            print(f"case 1 median: {med * 1e3:.1f} ms ({it} rounds of the M_z^pend fixed point)")
+        else:
+            print(f"case 3 median: {med * 1e3:.1f} ms (single pass)")
+    bench_drake(p1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,35 @@
+"""antislip: anti-slip gait planning for humanoid robots with heavy legs.
+
+Implements Zhao & Gao 2019, "Anti-Slip Gait Planning for a Humanoid Robot in Fast Walking"
+(Appl. Sci. 9, 2657): the three-mass model, the sole's friction limit, the friction-constrained
+swing, the ZMP compensation and Kajita's preview control, with analytic leg IK; and verifies the
+plans in MuJoCo (``antislip.sim``).
+
+    >>> import antislip
+    >>> cfg = antislip.load_config()              # Table 1 defaults
+    >>> plan = antislip.plan(cfg, case=1)         # friction swing + ZMP compensation
+    >>> bool(abs(plan.mz_required).max() <= plan.t_fcri.max())
+    True
+"""
+
+from .config import Config, config_to_dict, load_config
+from .errors import AntislipError, ConfigError, InfeasibleGait, UnreachablePose
+from .limits import GaitLimits, gait_limits
+from .planner import CASES, GaitPlan, plan
+
+__all__ = [
+    "AntislipError",
+    "CASES",
+    "Config",
+    "ConfigError",
+    "GaitLimits",
+    "GaitPlan",
+    "InfeasibleGait",
+    "UnreachablePose",
+    "config_to_dict",
+    "gait_limits",
+    "load_config",
+    "plan",
+]
+
+__version__ = "0.1.0"

@@ -1,0 +1,157 @@
+"""Command-line interface: ``antislip config|limits|plan|demo ...``.
+
+Every :class:`~antislip.errors.AntislipError` (bad config, infeasible gait, unreachable pose)
+becomes one line on stderr and exit code 2 — never a traceback, never a partial output file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .config import Config, config_to_dict, load_config, parse_set_option
+from .errors import AntislipError, ConfigError
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _add_config_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="F", help="YAML config file (default: Table 1)")
+    p.add_argument(
+        "--set", metavar="KEY=VALUE", action="append", default=[],
+        help="override one value by dotted key, e.g. gait.step_height=0 (repeatable)",
+    )
+
+
+def _load(args: argparse.Namespace) -> Config:
+    overrides: dict[str, Any] = {}
+    for item in args.set:
+        k, v = parse_set_option(item)
+        overrides[k] = v
+    return load_config(args.config, overrides or None)
+
+
+def _case(value: str) -> int:
+    try:
+        c = int(value)
+    except ValueError:
+        raise ConfigError("--case", value, "must be 1, 2, 3 or 4") from None
+    if c not in (1, 2, 3, 4):
+        raise ConfigError("--case", value, "must be 1, 2, 3 or 4")
+    return c
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    cfg = _load(args)
+    print(yaml.safe_dump(config_to_dict(cfg), sort_keys=False, default_flow_style=False), end="")
+    return 0
+
+
+def cmd_limits(args: argparse.Namespace) -> int:
+    from .limits import gait_limits
+
+    lim = gait_limits(_load(args))
+    d = lim.as_dict()
+    if args.json:
+        print(json.dumps(d, indent=2))
+    else:
+        width = max(len(k) for k in d)
+        for k, v in d.items():
+            print(f"{k:<{width}}  {v:.6g}")
+    return 0
+
+
+def _print_plan_summary(plan) -> None:
+    s = plan.summary
+    print(
+        f"case {s['case']}: cycle {s['cycle_s']:.4f} s, {s['speed_kmh']:.3f} km/h, "
+        f"{s['samples']} samples\n"
+        f"  pendulum preview error max x/y: {s['preview_err_max_m'][0] * 1e3:.2f} / "
+        f"{s['preview_err_max_m'][1] * 1e3:.2f} mm\n"
+        f"  three-mass ZMP vs reference (single support) max x/y: "
+        f"{s['zmp_model_err_max_m'][0] * 1e3:.2f} / {s['zmp_model_err_max_m'][1] * 1e3:.2f} mm, "
+        f"RMS {s['zmp_model_err_rms_m'][0] * 1e3:.2f} / {s['zmp_model_err_rms_m'][1] * 1e3:.2f} mm\n"
+        f"  peak |M_z| / T_fcri in single support: {s['mz_ratio_max']:.4f}"
+    )
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from .planner import plan
+
+    cfg = _load(args)
+    p = plan(cfg, args.case)
+    p.save(args.out, plots=not args.no_plots)
+    _print_plan_summary(p)
+    print(f"wrote {Path(args.out) / 'plan.npz'}, plan.json and plots")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .planner import plan
+
+    cfg = _load(args)
+    out = Path(args.out)
+    p = plan(cfg, 1)
+    p.save(out / "plan-case1")
+    _print_plan_summary(p)
+    print(f"outputs in {out / 'plan-case1'}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="antislip", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("config", help="print the resolved configuration")
+    _add_config_args(p)
+    p.add_argument("--show", action="store_true", help="print the full resolved config (default)")
+    p.set_defaults(func=cmd_config)
+
+    p = sub.add_parser("limits", help="yaw-friction speed limits of a config")
+    _add_config_args(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_limits)
+
+    p = sub.add_parser("plan", help="plan a walk and write plan.npz, plan.json and plots")
+    _add_config_args(p)
+    p.add_argument("--case", type=str, default=None, help="paper case 1-4")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("demo", help="the main job: plan (and verify) Case 1 into ./antislip-demo")
+    _add_config_args(p)
+    p.add_argument("--out", default="antislip-demo", metavar="DIR")
+    p.set_defaults(func=cmd_demo)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``antislip`` command; returns the exit code."""
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        if getattr(args, "case", None) is not None:
+            args.case = _case(args.case)
+        return int(args.func(args) or 0)
+    except AntislipError as exc:
+        print(f"antislip: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("antislip: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,150 @@
+"""Footholds and phase timing of a straight walk, sampled at dt.
+
+The robot starts standing with the ankles at (0, ±w/2), left at +y. After ``t_stand`` it
+shifts its weight onto the left foot over ``t_start_shift`` (double support), then takes
+``steps`` swings, the right foot first: swing i (1-based) lands at x = i·S, so the first swing
+travels S and the others a full stride D = 2S. With ``closing_step`` a last swing brings the
+trailing foot alongside the leading one (travel S). Each swing lasts the single-support time
+T(1 − r); the double support between swings lasts T·r. The walk ends with a long final double
+support (``t_final_ds``), the ZMP moving to the midpoint of the last two footholds, then stands
+for ``t_end_stand``. Phase durations are rounded to whole samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Swing", "Timeline", "build_timeline", "LEFT", "RIGHT", "DOUBLE"]
+
+DOUBLE, LEFT, RIGHT = 0, 1, 2  # values of the ``support`` array
+
+
+@dataclass(frozen=True)
+class Swing:
+    """One swing phase.
+
+    Attributes:
+        leg: 0 left, 1 right (the swinging leg).
+        k0: sample index of lift-off; touch-down is at k0 + n.
+        n: number of sample intervals of the swing.
+        p_from, p_to: (3,) ankle position at lift-off and touch-down, m.
+        p_support: (3,) support ankle position, m.
+    """
+
+    leg: int
+    k0: int
+    n: int
+    p_from: np.ndarray
+    p_to: np.ndarray
+    p_support: np.ndarray
+
+    @property
+    def distance(self) -> float:
+        """Forward travel D of the swing ankle, m."""
+        return float(self.p_to[0] - self.p_from[0])
+
+    @property
+    def dy(self) -> float:
+        """Δy = y_swg − y_sup, m."""
+        return float(self.p_from[1] - self.p_support[1])
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """Sampled timing of the walk.
+
+    Attributes:
+        t: (N,) sample times, s.
+        dt: s.
+        support: (N,) 0 double support, 1 left, 2 right.
+        swings: the swing phases in order.
+        p_world_ankle_static: (2, N, 3) ankle positions assuming feet only move in swings
+            (each foot holds its last foothold; swings are filled in by the planner), m.
+        zmp_knots: (K, 3) rows (t, x, y) of the piecewise-linear ZMP reference, s and m.
+        t_ss: single-support duration actually used, s. t_ds: double support, s.
+    """
+
+    t: np.ndarray
+    dt: float
+    support: np.ndarray
+    swings: tuple[Swing, ...]
+    p_world_ankle_static: np.ndarray
+    zmp_knots: np.ndarray
+    t_ss: float
+    t_ds: float
+
+
+def build_timeline(
+    *,
+    step_length: float,
+    step_width: float,
+    steps: int,
+    cycle: float,
+    double_support_ratio: float,
+    ankle_height: float,
+    dt: float,
+    t_stand: float,
+    t_start_shift: float,
+    t_final_ds: float,
+    t_end_stand: float,
+    closing_step: bool = True,
+) -> Timeline:
+    """Footholds, support phases and ZMP knots of a straight walk (see module docstring)."""
+    n_ss = max(int(round(cycle * (1 - double_support_ratio) / dt)), 1)
+    n_ds = max(int(round(cycle * double_support_ratio / dt)), 1)
+    n_stand = int(round(t_stand / dt))
+    n_shift = max(int(round(t_start_shift / dt)), 1)
+    n_final = max(int(round(t_final_ds / dt)), 1)
+    n_end = int(round(t_end_stand / dt))
+    half_w = step_width / 2
+    feet = np.array([[0.0, half_w, ankle_height], [0.0, -half_w, ankle_height]])
+    knots = [(0.0, 0.0, 0.0), (n_stand * dt, 0.0, 0.0)]
+    k = n_stand + n_shift
+    knots.append((k * dt, feet[0, 0], feet[0, 1]))
+    swings = []
+    segments = []  # (k_start, k_end, support)
+    segments.append((0, k, DOUBLE))
+    n_swings = steps + 1 if closing_step and steps > 1 else steps
+    for i in range(1, n_swings + 1):
+        leg = 1 if i % 2 == 1 else 0  # right first
+        sup = 1 - leg
+        p_from = feet[leg].copy()
+        p_to = np.array([min(i, steps) * step_length, feet[leg, 1], ankle_height])
+        swings.append(Swing(leg, k, n_ss, p_from, p_to, feet[sup].copy()))
+        segments.append((k, k + n_ss, LEFT if sup == 0 else RIGHT))
+        knots.append(((k + n_ss) * dt, feet[sup, 0], feet[sup, 1]))
+        feet[leg] = p_to
+        k += n_ss
+        if i < n_swings:
+            segments.append((k, k + n_ds, DOUBLE))
+            k += n_ds
+            nxt = feet[leg]  # next support = the foot just landed
+            knots.append((k * dt, nxt[0], nxt[1]))
+    mid = feet.mean(axis=0)
+    segments.append((k, k + n_final + n_end + 1, DOUBLE))
+    k += n_final
+    knots.append((k * dt, mid[0], mid[1]))
+    k += n_end
+    knots.append((k * dt, mid[0], mid[1]))
+    n = k + 1
+    t = np.arange(n) * dt
+    support = np.zeros(n, dtype=np.int8)
+    for k0, k1, s in segments:
+        support[k0 : min(k1, n)] = s
+    # Touch-down samples belong to double support (both feet on the floor).
+    for sw in swings:
+        support[sw.k0 + sw.n] = DOUBLE if sw.k0 + sw.n < n else support[-1]
+    # Static ankle tracks: each foot holds its foothold, jumping at touch-down (swings fill in).
+    ankles = np.empty((2, n, 3))
+    start = np.array([[0.0, half_w, ankle_height], [0.0, -half_w, ankle_height]])
+    for leg in (0, 1):
+        ankles[leg] = start[leg]
+        for sw in swings:
+            if sw.leg == leg:
+                ankles[leg, sw.k0 + sw.n :] = sw.p_to
+    return Timeline(
+        t=t, dt=dt, support=support, swings=tuple(swings), p_world_ankle_static=ankles,
+        zmp_knots=np.array(knots), t_ss=n_ss * dt, t_ds=n_ds * dt,
+    )

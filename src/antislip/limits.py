@@ -1,0 +1,102 @@
+"""Speed limits set by the yaw friction of the support sole (Secs. 3.1 and 3.3).
+
+At rest the floor gives at most T_fcri = μ_d m_total g r̄ (Eq. 12), so the swing acceleration is
+bounded by A = T_fcri / (m_swg |Δy|) and a full stride D = 2S needs T_swg ≥ T_min = 2 sqrt(D/A)
+(NOTES.md). The step cycle is then T_min / (1 − r_ds) and the speed S / cycle.
+
+With a step height h > 0, T_fcri varies through z̈_swg of the quartic lift (Eq. 11). The lift
+pushes the foot up early in each half-swing (z̈ > 0, more normal force) and decelerates it near
+mid-swing (z̈ < 0, less), so the friction-limited profile accelerates harder at the start and
+brakes harder at the end: the reachable travel grows and T_min shrinks slightly. Both values are
+reported; M_z^pend is taken as 0 here (pendulum ZMP at the ankle), the planner then accounts for
+it sample by sample.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .config import Config, SoleConfig
+from .friction import mean_radius_polygon, mean_radius_rectangle, t_fcri
+from .swing import acceleration_bounds, lift_z, min_swing_time, min_swing_time_constant
+
+__all__ = ["GaitLimits", "gait_limits", "sole_mean_radius", "sole_polygon"]
+
+
+def sole_polygon(sole: SoleConfig) -> np.ndarray:
+    """(n, 2) sole outline in the foot frame, counter-clockwise, m."""
+    if sole.polygon is not None:
+        return np.asarray(sole.polygon, dtype=float)
+    a, b = sole.length / 2, sole.width / 2
+    return np.array([[-a, -b], [a, -b], [a, b], [-a, b]])
+
+
+def sole_mean_radius(sole: SoleConfig) -> float:
+    """r̄ = (1/A) ∫ r dA about the ankle, m: closed form (Eq. 12) or numerical for a polygon."""
+    if sole.polygon is not None:
+        return mean_radius_polygon(np.asarray(sole.polygon, dtype=float))
+    return mean_radius_rectangle(sole.length, sole.width)
+
+
+@dataclass(frozen=True)
+class GaitLimits:
+    """Yaw-friction speed limits of a configuration (SI units; speeds in km/h).
+
+    ``*_flat`` values take z̈_swg = 0 (a flat swing: the paper's closed form); the others use
+    T_fcri(t) from the configured step height.
+    """
+
+    rbar_m: float
+    t_fcri_nm: float
+    swing_acc_max: float
+    swing_travel_m: float
+    t_swing_min_s: float
+    step_cycle_min_s: float
+    speed_max_kmh: float
+    t_swing_min_flat_s: float
+    step_cycle_min_flat_s: float
+    speed_max_flat_kmh: float
+
+    def as_dict(self) -> dict[str, float]:
+        """Plain dict (for JSON)."""
+        return asdict(self)
+
+
+@functools.lru_cache(maxsize=256)
+def gait_limits(cfg: Config) -> GaitLimits:
+    """Compute the yaw-friction limits of ``cfg`` (M_z^pend = 0; cached per config)."""
+    r, gait, g = cfg.robot, cfg.gait, cfg.planner.gravity
+    rbar = sole_mean_radius(r.sole)
+    m_leg = r.m_leg
+    dy = gait.step_width
+    travel = 2.0 * gait.step_length if gait.steps > 1 else gait.step_length
+    tf0 = float(t_fcri(cfg.ground.mu_design, r.m_pend, m_leg, m_leg, 0.0, rbar, g))
+    acc = tf0 / (m_leg * abs(dy))
+    t_flat = min_swing_time_constant(travel, acc)
+
+    if gait.step_height > 0:
+
+        def bounds(T: float, n: int):
+            _, _, zdd = lift_z(gait.step_height, n, T / n)
+            tf = t_fcri(cfg.ground.mu_design, r.m_pend, m_leg, m_leg, zdd[:-1], rbar, g)
+            return acceleration_bounds(tf, np.zeros(n), m_leg, dy)
+
+        t_min = min_swing_time(bounds, travel, cfg.planner.dt / 4, t_flat)
+    else:
+        t_min = t_flat
+    ds = gait.double_support_ratio
+    return GaitLimits(
+        rbar_m=rbar,
+        t_fcri_nm=tf0,
+        swing_acc_max=acc,
+        swing_travel_m=travel,
+        t_swing_min_s=t_min,
+        step_cycle_min_s=t_min / (1 - ds),
+        speed_max_kmh=gait.step_length / (t_min / (1 - ds)) * 3.6,
+        t_swing_min_flat_s=t_flat,
+        step_cycle_min_flat_s=t_flat / (1 - ds),
+        speed_max_flat_kmh=gait.step_length / (t_flat / (1 - ds)) * 3.6,
+    )

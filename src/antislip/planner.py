@@ -1,0 +1,377 @@
+"""The planning pipeline: config → footsteps → swing → ZMP compensation → preview → IK.
+
+``plan(config, case)`` runs Sections 3-4 of Zhao & Gao 2019 end to end at the planner's sample
+period and returns a :class:`GaitPlan` that carries its own diagnostics (ZMP tracking errors,
+friction margin). Pure numpy/scipy: no simulator is imported here.
+
+The friction-constrained swing (Eq. 24) needs the pendulum's yaw moment M_z^pend(t), which
+depends on the CoM motion, which depends (through the compensated ZMP, Sec. 4.1) on the swing.
+The planner solves this fixed point by iteration: swing with the last M_z^pend → compensated
+reference → preview control → new M_z^pend, until it changes less than ``planner.mpend_tol``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import Config, config_to_dict
+from .errors import ConfigError, InfeasibleGait
+from .footsteps import DOUBLE, Timeline, build_timeline
+from .friction import t_fcri as t_fcri_fn
+from .io import write_json, write_npz
+from .kinematics import JOINT_NAMES, leg_ik
+from .limits import GaitLimits, gait_limits, sole_mean_radius
+from .lipm import cart_table_zmp
+from .preview import preview_gains, preview_track
+from .swing import acceleration_bounds, bang_coast_bang_batch, lift_z, quartic_x
+from .three_mass import point_mass_moment, zmp_of_point_masses
+from .zmp import compensated_pendulum_zmp, reference_zmp
+
+__all__ = ["GaitPlan", "plan", "CASES", "config_for_case"]
+
+#: The paper's four cases: (swing_x, zmp_compensation).
+CASES: dict[int, tuple[str, bool]] = {
+    1: ("friction", True),
+    2: ("friction", False),
+    3: ("quartic", True),
+    4: ("quartic", False),
+}
+
+
+def config_for_case(cfg: Config, case: int | None) -> Config:
+    """``cfg`` with the swing planner and ZMP compensation of the paper's case 1-4."""
+    if case is None:
+        return cfg
+    if case not in CASES:
+        raise ConfigError("--case", case, "must be 1, 2, 3 or 4")
+    swing_x, comp = CASES[case]
+    return cfg.with_overrides({"gait.swing_x": swing_x, "gait.zmp_compensation": comp})
+
+
+@dataclass(frozen=True)
+class GaitPlan:
+    """A planned walk sampled at ``dt``. World frame, SI units; N samples.
+
+    Attributes:
+        t: (N,) s.
+        com, com_vel, com_acc: (N, 3) pendulum CoM, m, m/s, m/s².
+        zmp_ref: (N, 2) whole-robot reference ZMP, m.
+        zmp_pend_ref: (N, 2) pendulum ZMP reference given to the preview controller, m.
+        zmp_pend: (N, 2) pendulum (cart-table) ZMP of the planned CoM, m.
+        zmp_model: (N, 2) three-mass ZMP of the planned motion, m.
+        ankle_left, ankle_right: (N, 3) ankle centres, m; ankle_acc_left/right (N, 3), m/s².
+        pelvis: (N, 3) pelvis (midpoint of the hip joints), m; the trunk stays upright.
+        support: (N,) 0 double, 1 left, 2 right.
+        mz_required: (N,) yaw moment on the support foot, Eq. 9 (about the support ankle; about
+            the ankle midpoint in double support), N*m.
+        mz_pend: (N,) its pendulum part, N*m.
+        t_fcri: (N,) threshold friction moment, Eq. 11, N*m.
+        q: (N, 12) joint angles, rad, columns ``joint_names``.
+        case: paper case number or None.
+        config: the resolved configuration used (cycle resolved when it was ``min``).
+        summary: scalar diagnostics (see :func:`plan`).
+    """
+
+    t: np.ndarray
+    com: np.ndarray
+    com_vel: np.ndarray
+    com_acc: np.ndarray
+    zmp_ref: np.ndarray
+    zmp_pend_ref: np.ndarray
+    zmp_pend: np.ndarray
+    zmp_model: np.ndarray
+    ankle_left: np.ndarray
+    ankle_right: np.ndarray
+    ankle_acc_left: np.ndarray
+    ankle_acc_right: np.ndarray
+    pelvis: np.ndarray
+    support: np.ndarray
+    mz_required: np.ndarray
+    mz_pend: np.ndarray
+    t_fcri: np.ndarray
+    q: np.ndarray
+    joint_names: tuple[str, ...]
+    case: int | None
+    config: Config
+    timeline: Timeline
+    limits: GaitLimits
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def dt(self) -> float:
+        """Sample period, s."""
+        return self.timeline.dt
+
+    @property
+    def single_support(self) -> np.ndarray:
+        """(N,) bool mask of single-support samples."""
+        return self.support != DOUBLE
+
+    def save(self, out_dir: str | Path, *, plots: bool = True) -> list[Path]:
+        """Write ``plan.npz``, ``plan.json`` (config, limits, summary) and the PNG plots."""
+        out = Path(out_dir)
+        paths = [
+            write_npz(out / "plan.npz", self.arrays()),
+            write_json(
+                out / "plan.json",
+                {"config": config_to_dict(self.config), "limits": self.limits.as_dict(),
+                 "summary": self.summary},
+            ),
+        ]
+        if plots:
+            from .plots import plot_plan  # matplotlib only when plotting
+
+            paths += plot_plan(self, out)
+        return paths
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The time series as a dict of arrays (what ``plan.npz`` holds)."""
+        names = [
+            "t", "com", "com_vel", "com_acc", "zmp_ref", "zmp_pend_ref", "zmp_pend", "zmp_model",
+            "ankle_left", "ankle_right", "ankle_acc_left", "ankle_acc_right", "pelvis", "support",
+            "mz_required", "mz_pend", "t_fcri", "q",
+        ]
+        out = {k: getattr(self, k) for k in names}
+        out["joint_names"] = np.array(self.joint_names)
+        return out
+
+
+def _resolve_cycle(cfg: Config, lim: GaitLimits) -> float:
+    gait, dt = cfg.gait, cfg.planner.dt
+    r = gait.double_support_ratio
+    if gait.cycle == "min":
+        if gait.swing_x != "friction":
+            raise ConfigError("gait.cycle", "min", "needs gait.swing_x = friction")
+        n_ss = math.ceil(lim.t_swing_min_s / dt - 1e-9)
+        return n_ss * dt / (1 - r)
+    cycle = float(gait.cycle)
+    if gait.swing_x == "friction":
+        n_ss = int(round(cycle * (1 - r) / dt))
+        if n_ss * dt < lim.t_swing_min_s:
+            raise InfeasibleGait(
+                "yaw friction (Eqs. 20-24): step cycle", cycle, lim.step_cycle_min_s, "s",
+                f"the minimum slip-free cycle is {lim.step_cycle_min_s:.4f} s "
+                f"(single support {lim.t_swing_min_s:.4f} s) at "
+                f"{lim.speed_max_kmh:.3f} km/h; use gait.cycle >= that or gait.cycle = min",
+            )
+    return cycle
+
+
+def _lift_tables(cfg: Config, tl: Timeline, rbar: float) -> dict[int, tuple]:
+    """Per swing length n: the lift z, z̈ (n+1,) and T_fcri(t) of Eq. 11 (n+1,)."""
+    r, g = cfg.robot, cfg.planner.gravity
+    out = {}
+    for sw in tl.swings:
+        if sw.n not in out:
+            z, _, zdd = lift_z(cfg.gait.step_height, sw.n, tl.dt)
+            tf = t_fcri_fn(cfg.ground.mu_design, r.m_pend, r.m_leg, r.m_leg, zdd, rbar, g)
+            out[sw.n] = (z, zdd, tf)
+    return out
+
+
+def _swing_tracks(
+    cfg: Config, tl: Timeline, mz_pend_swings: list[np.ndarray], tf_rest: float,
+    lifts: dict[int, tuple], margin_nm: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
+    """Ankle positions and accelerations (2, N, 3) with every swing filled in; T_fcri (N,).
+
+    The friction swing keeps |M_z^pend + M_z^swg| ≤ T_fcri − ``margin_nm`` for the given
+    M_z^pend, so a change of M_z^pend below the margin cannot break the friction limit.
+    """
+    r = cfg.robot
+    dt = tl.dt
+    pos = tl.p_world_ankle_static.copy()
+    acc = np.zeros_like(pos)
+    tf_all = np.full(tl.t.size, tf_rest)
+    profiles: dict[int, object] = {}
+    if cfg.gait.swing_x == "friction":
+        by_n: dict[int, list[int]] = {}
+        for i, sw in enumerate(tl.swings):
+            by_n.setdefault(sw.n, []).append(i)
+        for n, idx in by_n.items():
+            tf = lifts[n][2][:-1] - margin_nm
+            bounds = [acceleration_bounds(tf, mz_pend_swings[i][:-1], r.m_leg, tl.swings[i].dy)
+                      for i in idx]
+            res = bang_coast_bang_batch(
+                np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds]),
+                np.array([tl.swings[i].distance for i in idx]), dt,
+            )
+            profiles.update(zip(idx, res))
+    info = []
+    for i, sw in enumerate(tl.swings):
+        n = sw.n
+        z, zdd, tf = lifts[n]
+        sx = profiles[i] if i in profiles else quartic_x(sw.distance, n, dt)
+        sl = slice(sw.k0, sw.k0 + n + 1)
+        pos[sw.leg, sl, 0] = sw.p_from[0] + sx.x
+        pos[sw.leg, sl, 2] = sw.p_from[2] + z
+        acc[sw.leg, sl, 0] = sx.a
+        acc[sw.leg, sl, 2] = zdd
+        acc[sw.leg, sw.k0 + n] = 0.0
+        tf_all[sw.k0 : sw.k0 + n] = tf[:-1]
+        info.append({"t_ac_s": sx.t_ac, "t_de_s": sx.t_de})
+    return pos, acc, tf_all, info
+
+
+def _support_point(tl: Timeline, pos: np.ndarray) -> np.ndarray:
+    """(N, 3) point O of Eq. 9: the support ankle, or the ankle midpoint in double support."""
+    o = 0.5 * (pos[0] + pos[1])
+    for sw in tl.swings:
+        o[sw.k0 : sw.k0 + sw.n] = sw.p_support
+    return o
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else 0.0
+
+
+def plan(config: Config, case: int | None = None) -> GaitPlan:
+    """Plan a walk (Sections 3-4 of Zhao & Gao 2019).
+
+    Args:
+        config: from :func:`antislip.load_config`.
+        case: 1-4 sets ``gait.swing_x`` / ``gait.zmp_compensation`` as the paper's cases;
+            ``None`` uses the config as it is.
+
+    Returns:
+        The :class:`GaitPlan`. ``summary`` holds: cycle and speed, the pendulum's preview
+        tracking error (``preview_err_*``), the three-mass ZMP error against the reference in
+        single support (``zmp_model_err_*``), the peak ``mz_required / t_fcri`` in single support
+        (``mz_ratio_max``), and the fixed-point iterations.
+
+    Raises:
+        InfeasibleGait: the cycle is below the slip-free minimum (the message names it), or
+            M_z^pend leaves no admissible swing acceleration.
+        UnreachablePose: an ankle leaves the leg's reach.
+    """
+    cfg = config_for_case(config, case)
+    r, gait, pl = cfg.robot, cfg.gait, cfg.planner
+    g = pl.gravity
+    lim = gait_limits(cfg)
+    rbar = sole_mean_radius(r.sole)
+    cycle = _resolve_cycle(cfg, lim)
+    if gait.cycle == "min":
+        cfg = cfg.with_overrides({"gait.cycle": cycle})
+    tl = build_timeline(
+        step_length=gait.step_length, step_width=gait.step_width, steps=gait.steps, cycle=cycle,
+        double_support_ratio=gait.double_support_ratio, ankle_height=r.geometry.ankle_height,
+        dt=pl.dt, t_stand=pl.t_stand, t_start_shift=pl.t_start_shift,
+        t_final_ds=pl.t_final_ds, t_end_stand=pl.t_end_stand,
+        closing_step=gait.closing_step,
+    )
+    n_all = tl.t.size
+    zmp_ref = reference_zmp(tl.t, tl.zmp_knots)
+    gains = preview_gains(pl.dt, r.com_height, g, pl.q_e, pl.r, pl.preview_horizon)
+    mz_sw = [np.zeros(sw.n + 1) for sw in tl.swings]
+    lifts = _lift_tables(cfg, tl, rbar)
+    tf_rest = float(t_fcri_fn(cfg.ground.mu_design, r.m_pend, r.m_leg, r.m_leg, 0.0, rbar, g))
+    iterations = 0
+    change = float("inf")
+    friction = gait.swing_x == "friction"
+    max_iter = pl.mpend_iterations if friction else 1
+    margin = pl.mpend_tol if friction else 0.0
+    for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
+        pos, acc, tf_all, swing_info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin)
+        if gait.zmp_compensation:
+            pend_ref = compensated_pendulum_zmp(
+                zmp_ref, r.m_pend, [r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g
+            )
+        else:
+            pend_ref = zmp_ref
+        st = preview_track(gains, pend_ref)  # (N, 4, 2)
+        com_acc2 = st[:, 2, :]
+        zmp_pend = cart_table_zmp(st[:, 0, :], com_acc2, r.com_height, g)
+        new = []
+        for sw in tl.swings:
+            sl = slice(sw.k0, sw.k0 + sw.n + 1)
+            p = zmp_pend[sl]
+            a = com_acc2[sl]
+            new.append(
+                r.m_pend * ((p[:, 0] - sw.p_support[0]) * a[:, 1] - (p[:, 1] - sw.p_support[1]) * a[:, 0])
+            )
+        change = max(float(np.max(np.abs(a - b))) for a, b in zip(new, mz_sw))
+        if change < pl.mpend_tol:
+            break  # the arrays of this round already satisfy the limit (margin >= change)
+        mz_sw = new
+    if friction and change >= pl.mpend_tol:
+        raise InfeasibleGait(
+            "yaw friction (Eq. 24): M_z^pend fixed point did not converge", change,
+            pl.mpend_tol, "N*m", f"after {iterations} rounds; raise planner.mpend_iterations",
+        )
+
+    com = np.column_stack([st[:, 0, 0], st[:, 0, 1], np.full(n_all, r.com_height)])
+    com_vel = np.column_stack([st[:, 1, 0], st[:, 1, 1], np.zeros(n_all)])
+    com_acc = np.column_stack([com_acc2, np.zeros(n_all)])
+    zmp_model = zmp_of_point_masses(
+        [r.m_pend, r.m_leg, r.m_leg], [com, pos[0], pos[1]], [com_acc, acc[0], acc[1]], g
+    )
+    # Yaw moment on the support foot (Eq. 9) about O.
+    o = _support_point(tl, pos)
+    mz_pend_all = point_mass_moment(o, com, com_acc, r.m_pend, g)[:, 2]
+    mz_legs = np.zeros(n_all)
+    for sw in tl.swings:
+        sl = slice(sw.k0, sw.k0 + sw.n)
+        mz_legs[sl] = point_mass_moment(
+            sw.p_support, pos[sw.leg, sl], acc[sw.leg, sl], r.m_leg, g
+        )[:, 2]
+    mz_required = mz_pend_all + mz_legs
+
+    # Hip trajectory (fixed offset, upright trunk) and joints by IK.
+    geo = r.geometry
+    pelvis = com - np.array([0.0, 0.0, r.com_height - geo.hip_height])
+    hw = geo.hip_width / 2
+    q = np.empty((n_all, 12))
+    for leg, (sign, name) in enumerate(((1.0, "left"), (-1.0, "right"))):
+        hip = pelvis + np.array([0.0, sign * hw, 0.0])
+        q[:, 6 * leg : 6 * leg + 6] = leg_ik(
+            hip, np.eye(3), pos[leg], np.eye(3), geo.thigh_length, geo.shank_length,
+            t_s=tl.t, leg=name,
+        )
+
+    ss = tl.support != DOUBLE
+    err_pend = zmp_pend - pend_ref
+    err_model = (zmp_model - zmp_ref)[ss]
+    reach = geo.thigh_length + geo.shank_length
+    d_hip = max(
+        float(np.max(np.linalg.norm(pelvis + np.array([0, s * hw, 0]) - pos[i], axis=1)))
+        for i, s in ((0, 1.0), (1, -1.0))
+    )
+    summary: dict[str, Any] = {
+        "case": case,
+        "swing_x": gait.swing_x,
+        "zmp_compensation": gait.zmp_compensation,
+        "cycle_s": cycle,
+        "t_single_support_s": tl.t_ss,
+        "t_double_support_s": tl.t_ds,
+        "speed_kmh": gait.step_length / cycle * 3.6,
+        "duration_s": float(tl.t[-1]),
+        "samples": int(n_all),
+        "preview_err_max_m": [float(np.max(np.abs(err_pend[:, i]))) for i in (0, 1)],
+        "preview_err_rms_m": [_rms(err_pend[:, i]) for i in (0, 1)],
+        "zmp_model_err_max_m": [float(np.max(np.abs(err_model[:, i]))) for i in (0, 1)],
+        "zmp_model_err_rms_m": [_rms(err_model[:, i]) for i in (0, 1)],
+        "mz_required_max_nm": float(np.max(np.abs(mz_required[ss]))),
+        "mz_pend_max_nm": float(np.max(np.abs(mz_pend_all[ss]))),
+        "mz_ratio_max": float(np.max(np.abs(mz_required[ss]) / tf_all[ss])),
+        "t_fcri_min_nm": float(np.min(tf_all[ss])),
+        "mpend_iterations": iterations,
+        "mpend_last_change_nm": change,
+        "knee_min_rad": float(np.min(q[:, [3, 9]])),
+        "leg_extension_max": d_hip / reach,
+        "preview_gains_dare_residual": gains.dare_residual,
+        "swings": swing_info,
+    }
+    return GaitPlan(
+        t=tl.t, com=com, com_vel=com_vel, com_acc=com_acc, zmp_ref=zmp_ref,
+        zmp_pend_ref=pend_ref, zmp_pend=zmp_pend, zmp_model=zmp_model,
+        ankle_left=pos[0], ankle_right=pos[1], ankle_acc_left=acc[0], ankle_acc_right=acc[1],
+        pelvis=pelvis, support=tl.support, mz_required=mz_required, mz_pend=mz_pend_all,
+        t_fcri=tf_all, q=q, joint_names=JOINT_NAMES, case=case, config=cfg, timeline=tl,
+        limits=lim, summary=summary,
+    )
+

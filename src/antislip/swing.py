@@ -1,0 +1,362 @@
+"""Swing-foot planning (Sec. 3.3 of Zhao & Gao 2019, corrected per NOTES.md).
+
+Forward (x) motion, friction-constrained (Eqs. 20-25): with M_z^swg = −m_swg ẍ_swg Δy (Eq. 8,
+ÿ_swg = 0, Δy = y_swg − y_sup) the yaw constraint |M_z^pend + M_z^swg| ≤ T_fcri (Eq. 9) bounds
+the swing acceleration, for s = sign(Δy),
+
+    −a_dn(t) ≤ ẍ_swg(t) ≤ a_up(t),
+    a_up = (T_fcri + s M_z^pend) / (m_swg |Δy|),  a_dn = (T_fcri − s M_z^pend) / (m_swg |Δy|)
+
+(Eq. 24 with the deceleration branch negative). The fastest profile is bang-coast-bang:
+accelerate at a_up until T_ac, coast, brake at a_dn over the last T_de, with zero velocity at
+both ends and travel D (Eqs. 20-23; D = 2S for a full stride). With constant bounds A it is
+T_ac = T_de = v/A, v = [A T_swg − sqrt(A² T_swg² − 4 A D)]/2, feasible iff T_swg ≥ 2 sqrt(D/A).
+
+Here the bounds vary per sample (T_fcri(t) through z̈_swg, M_z^pend(t)); accelerations are held
+over each sample (zero-order hold) and the switching instants may fall inside a sample, so the
+foot lands exactly at D with exactly zero velocity.
+
+Baseline (Cases 3-4): two mirrored quartics with zero velocity and acceleration at both ends,
+peak |ẍ| = 6 D / T_swg² (vs 4 D / T_swg² for the friction-limited profile).
+
+Vertical (z) motion: lift over the first half of the swing by the quartic h(4τ³ − 3τ⁴),
+τ = t / (T_swg/2), mirrored for the descent: zero velocity and acceleration at lift-off and
+touch-down, peak h at mid-swing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .errors import InfeasibleGait
+
+__all__ = [
+    "SwingX",
+    "bang_coast_bang",
+    "bang_coast_bang_batch",
+    "max_bang_bang_distance",
+    "min_swing_time",
+    "min_swing_time_constant",
+    "quartic_x",
+    "lift_z",
+    "acceleration_bounds",
+]
+
+
+@dataclass(frozen=True)
+class SwingX:
+    """Forward swing motion sampled on a grid of n intervals of dt.
+
+    Attributes:
+        x: (n+1,) position at the sample instants, from 0 to D, m.
+        v: (n+1,) velocity, m/s.
+        a: (n+1,) acceleration held from each instant to the next, m/s² (last entry 0).
+        t_ac: acceleration time, s (friction profile; NaN for the quartic).
+        t_de: deceleration time, s.
+    """
+
+    x: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    t_ac: float = float("nan")
+    t_de: float = float("nan")
+
+
+def _cumulative(a_up: np.ndarray, a_dn: np.ndarray, dt: float):
+    n = a_up.size
+    k = np.arange(n)
+    w = n - k - 0.5  # position weight of an interval's acceleration at the end, in dt²
+    v_up = np.concatenate([[0.0], np.cumsum(a_up)]) * dt
+    x_up = np.concatenate([[0.0], np.cumsum(a_up * w)]) * dt * dt
+    v_dn = np.concatenate([[0.0], np.cumsum(a_dn[::-1])]) * dt
+    x_dn = np.concatenate([[0.0], np.cumsum((a_dn * w)[::-1])]) * dt * dt
+    return v_up, x_up, v_dn, x_dn
+
+
+_UNIT: dict[int, np.ndarray] = {}
+
+
+def _root_increasing(f, lo: float, hi: float, levels: int = 4, pts: int = 65) -> float:
+    """Root of a continuous, increasing, piecewise-linear vectorised f on [lo, hi].
+
+    Grid refinement (``levels`` x ``pts`` evaluations, vectorised) brackets the root to
+    (hi − lo)/(pts − 1)^levels; linear interpolation then gives it exactly where f is linear.
+    """
+    unit = _UNIT.get(pts)
+    if unit is None:
+        unit = _UNIT.setdefault(pts, np.linspace(0.0, 1.0, pts))
+    for _ in range(levels):
+        x = lo + (hi - lo) * unit
+        y = f(x)
+        i = int(np.searchsorted(y, 0.0))
+        if i == 0:
+            return float(x[0])
+        if i >= pts:
+            return float(x[-1])
+        lo, hi = float(x[i - 1]), float(x[i])
+        ylo, yhi = float(y[i - 1]), float(y[i])
+    return lo if yhi == ylo else lo - ylo * (hi - lo) / (yhi - ylo)
+
+
+class _Bang:
+    """Piecewise-linear maps of the switching times (exact under zero-order hold)."""
+
+    def __init__(self, a_up: np.ndarray, a_dn: np.ndarray, dt: float) -> None:
+        self.n = a_up.size
+        self.dt = dt
+        self.grid = np.arange(self.n + 1, dtype=float)
+        self.v_up, self.x_up, self.v_dn, self.x_dn = _cumulative(a_up, a_dn, dt)
+
+    def tau_of(self, t1):
+        v = np.interp(np.asarray(t1) / self.dt, self.grid, self.v_up)
+        return np.interp(v, self.v_dn, self.grid) * self.dt
+
+    def distance(self, t1):
+        tau = self.tau_of(t1)
+        return np.interp(np.asarray(t1) / self.dt, self.grid, self.x_up) - np.interp(
+            tau / self.dt, self.grid, self.x_dn
+        )
+
+    def t1_bang_bang(self) -> float:
+        T = self.n * self.dt
+        return _root_increasing(lambda t1: t1 + self.tau_of(t1) - T, 0.0, T)
+
+
+def _check_bounds(a_up: np.ndarray, a_dn: np.ndarray) -> None:
+    worst = float(min(a_up.min(), a_dn.min()))
+    if worst <= 0:
+        raise InfeasibleGait(
+            "yaw friction (Eq. 24): the pendulum's yaw moment M_z^pend exceeds T_fcri",
+            -worst, 0.0, "m/s^2", "no swing acceleration is admissible",
+        )
+
+
+def max_bang_bang_distance(a_up: np.ndarray, a_dn: np.ndarray, dt: float) -> float:
+    """Largest travel, m, reachable from rest to rest within the bounds (pure bang-bang)."""
+    a_up, a_dn = np.asarray(a_up, float), np.asarray(a_dn, float)
+    _check_bounds(a_up, a_dn)
+    b = _Bang(a_up, a_dn, dt)
+    return float(b.distance(b.t1_bang_bang()))
+
+
+def bang_coast_bang(a_up: np.ndarray, a_dn: np.ndarray, distance_m: float, dt: float) -> SwingX:
+    """Friction-constrained swing (Eqs. 20-25): travel ``distance_m`` from rest to rest.
+
+    Args:
+        a_up: (n,) largest admissible forward acceleration per sample interval, m/s² (> 0).
+        a_dn: (n,) largest admissible deceleration magnitude per interval, m/s² (> 0).
+        distance_m: travel D, m (>= 0).
+        dt: sample period, s.
+
+    Returns:
+        :class:`SwingX` on the n intervals.
+
+    Raises:
+        InfeasibleGait: D exceeds the bang-bang distance (the swing is too short).
+    """
+    a_up, a_dn = np.asarray(a_up, float), np.asarray(a_dn, float)
+    _check_bounds(a_up, a_dn)
+    n = a_up.size
+    b = _Bang(a_up, a_dn, dt)
+    t1_max = b.t1_bang_bang()
+    d_max = float(b.distance(t1_max))
+    if distance_m > d_max * (1 + 1e-12):
+        raise InfeasibleGait(
+            "yaw friction (Eqs. 20-24): swing travel", distance_m, d_max, "m",
+            f"the swing of {n * dt:.4f} s is too short for this travel",
+        )
+    if distance_m <= 0:
+        t1 = 0.0
+    elif distance_m >= d_max:
+        t1 = t1_max
+    else:
+        t1 = _root_increasing(lambda s: b.distance(s) - distance_m, 0.0, t1_max)
+    tau = float(b.tau_of(t1))
+    k = np.arange(n)
+    alpha = np.clip(t1 / dt - k, 0.0, 1.0)
+    beta = np.clip(tau / dt - (n - 1 - k), 0.0, 1.0)
+    u = a_up * alpha - a_dn * beta
+    v = np.concatenate([[0.0], np.cumsum(u) * dt])
+    x = np.concatenate([[0.0], np.cumsum(v[:-1] * dt + 0.5 * u * dt * dt)])
+    # The switching times are solved to ~1e-15 s; remove the last ulps so the landing is exact.
+    if abs(x[-1] - distance_m) > 1e-9 or abs(v[-1]) > 1e-9:
+        raise AssertionError(f"bang-coast-bang landing off by {x[-1] - distance_m:.3g} m")
+    x[-1] = distance_m if distance_m > 0 else 0.0
+    v[-1] = 0.0
+    return SwingX(x=x, v=v, a=np.concatenate([u, [0.0]]), t_ac=t1, t_de=tau)
+
+
+def bang_coast_bang_batch(
+    a_up: np.ndarray, a_dn: np.ndarray, distance_m: np.ndarray, dt: float
+) -> list[SwingX]:
+    """:func:`bang_coast_bang` for m swings of equal length at once (rows of (m, n) bounds).
+
+    Same result as m separate calls, vectorised over the swings (the planner's hot path).
+    """
+    a_up, a_dn = np.atleast_2d(a_up).astype(float), np.atleast_2d(a_dn).astype(float)
+    d = np.atleast_1d(np.asarray(distance_m, dtype=float))
+    _check_bounds(a_up, a_dn)
+    m, n = a_up.shape
+    rows = np.arange(m)[:, None]
+    k = np.arange(n)
+    w = n - k - 0.5
+    z = np.zeros((m, 1))
+    v_up = np.hstack([z, np.cumsum(a_up, axis=1)]) * dt
+    x_up = np.hstack([z, np.cumsum(a_up * w, axis=1)]) * dt * dt
+    v_dn = np.hstack([z, np.cumsum(a_dn[:, ::-1], axis=1)]) * dt
+    x_dn = np.hstack([z, np.cumsum((a_dn * w)[:, ::-1], axis=1)]) * dt * dt
+    # Row-wise inverse of the increasing v_dn: normalise each row to [0, 1] and offset by the row
+    # index so one global searchsorted serves every row.
+    scale = v_dn[:, -1:]
+    flat = (v_dn / scale + rows).ravel()
+
+    def lin(table: np.ndarray, s: np.ndarray) -> np.ndarray:  # uniform-grid interpolation
+        s = np.clip(s, 0.0, n)
+        i = np.minimum(s.astype(int), n - 1)
+        f = s - i
+        return table[rows, i] * (1 - f) + table[rows, i + 1] * f
+
+    def tau_of(t1: np.ndarray) -> np.ndarray:
+        v = np.minimum(lin(v_up, t1 / dt) / scale, 1.0)
+        q = v + rows
+        j = np.clip(np.searchsorted(flat, q.ravel()).reshape(q.shape) - rows * (n + 1), 1, n)
+        lo = flat[(rows * (n + 1) + j - 1)]
+        hi = flat[(rows * (n + 1) + j)]
+        f = np.where(hi > lo, (q - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
+        return (j - 1 + f) * dt
+
+    def dist(t1: np.ndarray) -> np.ndarray:
+        return lin(x_up, t1 / dt) - lin(x_dn, tau_of(t1) / dt)
+
+    T = n * dt
+    t1_max = _root_increasing_rows(lambda t1: t1 + tau_of(t1) - T, np.zeros(m), np.full(m, T))
+    d_max = dist(t1_max[:, None])[:, 0]
+    if np.any(d > d_max * (1 + 1e-12)):
+        i = int(np.argmax(d - d_max))
+        raise InfeasibleGait(
+            "yaw friction (Eqs. 20-24): swing travel", float(d[i]), float(d_max[i]), "m",
+            f"the swing of {n * dt:.4f} s is too short for this travel",
+        )
+    target = np.minimum(d, d_max)
+    t1 = _root_increasing_rows(lambda s: dist(s) - target[:, None], np.zeros(m), t1_max)
+    t1 = np.where(d <= 0, 0.0, t1)
+    tau = tau_of(t1[:, None])[:, 0]
+    alpha = np.clip(t1[:, None] / dt - k, 0.0, 1.0)
+    beta = np.clip(tau[:, None] / dt - (n - 1 - k), 0.0, 1.0)
+    u = a_up * alpha - a_dn * beta
+    v = np.hstack([z, np.cumsum(u, axis=1) * dt])
+    x = np.hstack([z, np.cumsum(v[:, :-1] * dt + 0.5 * u * dt * dt, axis=1)])
+    err = max(float(np.max(np.abs(x[:, -1] - np.maximum(d, 0)))), float(np.max(np.abs(v[:, -1]))))
+    if err > 1e-9:
+        raise AssertionError(f"bang-coast-bang landing off by {err:.3g}")
+    x[:, -1] = np.maximum(d, 0.0)
+    v[:, -1] = 0.0
+    a_held = np.hstack([u, z])
+    return [
+        SwingX(x=x[r], v=v[r], a=a_held[r], t_ac=float(t1[r]), t_de=float(tau[r]))
+        for r in range(m)
+    ]
+
+
+def _root_increasing_rows(f, lo: np.ndarray, hi: np.ndarray, levels: int = 4, pts: int = 65):
+    """Row-wise :func:`_root_increasing`: f maps (m, pts) abscissae to (m, pts) values."""
+    unit = np.linspace(0.0, 1.0, pts)
+    m = lo.size
+    r = np.arange(m)
+    ylo = yhi = None
+    for _ in range(levels):
+        x = lo[:, None] + (hi - lo)[:, None] * unit
+        y = f(x)
+        i = np.clip((y < 0).sum(axis=1), 1, pts - 1)
+        lo, hi = x[r, i - 1], x[r, i]
+        ylo, yhi = y[r, i - 1], y[r, i]
+    ylo = np.minimum(ylo, 0.0)
+    yhi = np.maximum(yhi, 0.0)
+    den = np.where(yhi > ylo, yhi - ylo, 1.0)
+    return lo - ylo * (hi - lo) / den
+
+
+def min_swing_time_constant(distance_m: float, acc_max: float) -> float:
+    """T_min = 2 sqrt(D / A) for constant bounds A (NOTES.md), s."""
+    return float(2.0 * np.sqrt(distance_m / acc_max))
+
+
+def min_swing_time(bounds_of_duration, distance_m: float, dt: float, t_guess: float) -> float:
+    """Shortest swing duration, s, for bounds that depend on the duration itself.
+
+    Args:
+        bounds_of_duration: callable (T_swg, n) -> (a_up (n,), a_dn (n,)) on n intervals of T/n.
+        distance_m: travel D, m.
+        dt: nominal sample period, s (the grid is refined to T/ceil(T/dt)).
+        t_guess: a first guess (e.g. the constant-bound T_min), s.
+    """
+
+    def slack(T: float) -> float:
+        n = max(int(np.ceil(T / dt - 1e-9)), 20)
+        a_up, a_dn = bounds_of_duration(T, n)
+        return max_bang_bang_distance(a_up, a_dn, T / n) - distance_m
+
+    lo, hi = 0.5 * t_guess, 1.5 * t_guess
+    while slack(lo) > 0:
+        lo *= 0.5
+    while slack(hi) < 0:
+        hi *= 1.5
+        if hi > 100:
+            raise InfeasibleGait("yaw friction: swing time", hi, 100.0, "s", "no swing time fits")
+    return float(brentq(slack, lo, hi, xtol=1e-10))
+
+
+def quartic_x(distance_m: float, n: int, dt: float) -> SwingX:
+    """Baseline swing of Cases 3-4: x = D(τ³ − τ⁴/2) for τ = t/(T/2) ≤ 1, point-mirrored after.
+
+    Zero velocity and acceleration at both ends; peak |ẍ| = 6 D / T² at T/4 and 3T/4.
+    """
+    T = n * dt
+    t = np.arange(n + 1) * dt
+    h = T / 2
+    tau = np.minimum(t, T - t) / h
+    first = t <= h
+    xq = distance_m * (tau**3 - 0.5 * tau**4)
+    vq = distance_m * (3 * tau**2 - 2 * tau**3) / h
+    aq = distance_m * (6 * tau - 6 * tau**2) / h**2
+    x = np.where(first, xq, distance_m - xq)
+    v = vq
+    a = np.where(first, aq, -aq)
+    x[-1], v[-1], a[-1] = distance_m, 0.0, 0.0
+    return SwingX(x=x, v=v, a=a)
+
+
+def lift_z(height_m: float, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertical swing motion (quartic lift and mirrored descent): z, ż, z̈ at n+1 instants."""
+    T = n * dt
+    t = np.arange(n + 1) * dt
+    h = T / 2
+    tau = np.minimum(t, T - t) / h
+    z = height_m * (4 * tau**3 - 3 * tau**4)
+    dz = height_m * (12 * tau**2 - 12 * tau**3) / h * np.where(t <= h, 1.0, -1.0)
+    ddz = height_m * (24 * tau - 36 * tau**2) / h**2
+    z[-1] = 0.0
+    dz[-1] = 0.0
+    return z, dz, ddz
+
+
+def acceleration_bounds(
+    t_fcri_nm: np.ndarray, mz_pend_nm: np.ndarray, m_swg: float, dy: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of Eq. 24 (corrected): a_up = (T_fcri + s M_z^pend)/(m|Δy|), a_dn = (T_fcri − s M_z^pend)/(m|Δy|).
+
+    Args:
+        t_fcri_nm: (n,) threshold moment, N*m.
+        mz_pend_nm: (n,) pendulum yaw moment about the support ankle, N*m.
+        m_swg: swing mass, kg.
+        dy: Δy = y_swg − y_sup, m (non-zero).
+
+    Returns:
+        (a_up, a_dn), each (n,), m/s².
+    """
+    s = 1.0 if dy > 0 else -1.0
+    k = m_swg * abs(dy)
+    return (t_fcri_nm + s * mz_pend_nm) / k, (t_fcri_nm - s * mz_pend_nm) / k

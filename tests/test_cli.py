@@ -1,0 +1,61 @@
+"""Command line: outputs, one-line errors with exit code 2, no partial files."""
+
+import json
+
+import numpy as np
+import pytest
+
+from antislip.cli import main
+
+
+def test_limits_json_reproduces_the_paper(capsys):
+    assert main(["limits", "--json", "--set", "gait.step_height=0"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["step_cycle_min_s"] == pytest.approx(0.528, rel=0.005)
+    assert d["speed_max_kmh"] == pytest.approx(3.0, rel=0.005)
+
+
+def test_config_show_prints_the_resolved_config(capsys):
+    assert main(["config", "--show", "--set", "robot.mass_distribution=distributed"]) == 0
+    out = capsys.readouterr().out
+    assert "thigh_com_fraction: 0.4" in out and "trunk_com" in out
+
+
+def test_plan_writes_npz_json_and_plots(tmp_path, capsys):
+    out = tmp_path / "p"
+    assert main(["plan", "--case", "3", "--out", str(out), "--set", "gait.steps=2"]) == 0
+    with np.load(out / "plan.npz") as z:
+        for k in ("t", "com", "zmp_ref", "zmp_pend_ref", "zmp_model", "ankle_left", "ankle_right",
+                  "support", "mz_required", "t_fcri", "q", "joint_names"):
+            assert k in z
+    meta = json.loads((out / "plan.json").read_text())
+    assert meta["summary"]["case"] == 3 and meta["config"]["gait"]["swing_x"] == "quartic"
+    for png in ("zmp.png", "swing.png", "yaw_moment.png", "joints.png"):
+        assert (out / png).stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["config", "--set", "robot.mass.trunk=-3"], "robot.mass.trunk = -3: must be > 0"),
+        (["config", "--set", "gait.double_support_ratio=1.5"], "(0, 1)"),
+        (["config", "--set", "gait.cycle=nan"], "finite"),
+        (["config", "--set", "robot.bogus=1"], "unknown key"),
+        (["plan", "--out", "X", "--case", "9"], "--case"),
+        (["plan", "--out", "X", "--set", "gait.cycle=0.45"], "minimum slip-free cycle"),
+        (["limits", "--config", "/nonexistent.yaml"], "file not found"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(argv, needle, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1
+    assert not (tmp_path / "X").exists()  # no partial output
+
+
+def test_argparse_errors_are_one_line(capsys):
+    with pytest.raises(SystemExit) as ei:
+        main(["plan"])
+    assert ei.value.code == 2
+    assert capsys.readouterr().err.count("\n") == 1

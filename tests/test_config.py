@@ -1,0 +1,122 @@
+"""Config: defaults, overrides, validation with one-line errors naming key, value and rule."""
+
+import math
+
+import pytest
+
+from antislip import ConfigError, load_config
+from antislip.config import config_to_dict, parse_set_option
+
+
+def test_defaults_reproduce_table_1():
+    cfg = load_config()
+    assert cfg.robot.mass.trunk == 30.0 and cfg.robot.mass.thigh == 10.0
+    assert cfg.robot.mass.shank_foot == 10.0
+    assert cfg.robot.m_pend == 50.0 and cfg.robot.m_total == 70.0
+    assert cfg.robot.com_height == 0.7
+    assert (cfg.gait.step_length, cfg.gait.steps, cfg.gait.cycle) == (0.44, 6, 0.528)
+    assert cfg.gait.double_support_ratio == 0.1
+    assert (cfg.ground.mu_static, cfg.ground.mu_design) == (0.75, 0.5)
+    assert (cfg.robot.sole.length, cfg.robot.sole.width, cfg.gait.step_width) == (0.25, 0.15, 0.172)
+
+
+def test_presets_fill_segments_and_differ():
+    lumped = load_config()
+    dist = load_config(overrides={"robot.mass_distribution": "distributed"})
+    assert lumped.robot.segments.thigh_com_fraction == 0.1
+    assert dist.robot.segments.thigh_com_fraction == 0.4
+    for cfg in (lumped, dist):
+        s = cfg.robot.segments
+        assert None not in (s.trunk_com, s.trunk_inertia, s.foot_com, s.foot_inertia)
+
+
+def test_trunk_com_puts_pendulum_at_com_height():
+    """Trunk + two thighs: mass centre at com_height, above the pelvis (standing posture)."""
+    from antislip.kinematics import standing_thigh_com_offset
+
+    for dist in ("lumped", "distributed"):
+        cfg = load_config(overrides={"robot.mass_distribution": dist})
+        r, g = cfg.robot, cfg.robot.geometry
+        dx, dz = standing_thigh_com_offset(
+            g.thigh_length, g.shank_length, g.hip_height - g.ankle_height,
+            r.segments.thigh_com_fraction,
+        )
+        tc = r.segments.trunk_com
+        x = (r.mass.trunk * tc[0] + 2 * r.mass.thigh * dx) / r.m_pend
+        z = g.hip_height + (r.mass.trunk * tc[2] + 2 * r.mass.thigh * dz) / r.m_pend
+        assert abs(x) < 1e-12 and z == pytest.approx(r.com_height, abs=1e-12)
+
+
+def test_overrides_and_yaml_file(tmp_path):
+    f = tmp_path / "c.yaml"
+    f.write_text("gait:\n  step_length: 0.3\nground:\n  mu_static: 0.9\n")
+    cfg = load_config(f, {"gait.step_height": 0})
+    assert cfg.gait.step_length == 0.3 and cfg.ground.mu_static == 0.9
+    assert cfg.gait.step_height == 0.0
+    assert load_config(overrides={"gait.cycle": "min"}).gait.cycle == "min"
+
+
+def test_roundtrip_of_resolved_config(tmp_path):
+    import yaml
+
+    cfg = load_config(overrides={"gait.steps": 3})
+    f = tmp_path / "r.yaml"
+    f.write_text(yaml.safe_dump(config_to_dict(cfg)))
+    assert load_config(f) == cfg
+
+
+@pytest.mark.parametrize(
+    "key,value,rule",
+    [
+        ("robot.mass.trunk", -1.0, "> 0"),
+        ("robot.mass.thigh", 0.0, "> 0"),
+        ("robot.sole.length", math.nan, "finite"),
+        ("gait.double_support_ratio", 1.0, "(0, 1)"),
+        ("gait.double_support_ratio", 0.0, "(0, 1)"),
+        ("gait.steps", 2.5, "integer"),
+        ("gait.swing_x", "cubic", "friction | quartic"),
+        ("gait.zmp_compensation", "yes", "true or false"),
+        ("gait.cycle", "fast", "min"),
+        ("robot.mass.trunk", "heavy", "number"),
+        ("robot.mass.tail", 1.0, "unknown key"),
+        ("nothing.here", 1.0, "unknown key"),
+        ("ground.mu_design", 0.9, "mu_static"),
+        ("planner.t_stand", 1.0, "preview_horizon"),
+        ("robot.geometry.hip_height", 0.9, "knees bent"),
+    ],
+)
+def test_invalid_values_name_key_value_rule(key, value, rule):
+    with pytest.raises(ConfigError) as ei:
+        load_config(overrides={key: value})
+    msg = str(ei.value)
+    assert "\n" not in msg
+    assert key.split(".")[0] in msg and rule in msg
+    assert ei.value.key.startswith(key.split(".")[0])
+
+
+def test_bad_yaml_and_missing_file(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("gait: [1, 2\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_config(f)
+    with pytest.raises(ConfigError, match="file not found"):
+        load_config(tmp_path / "nope.yaml")
+    g = tmp_path / "list.yaml"
+    g.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="mapping"):
+        load_config(g)
+
+
+def test_polygon_sole_validation():
+    ok = load_config(overrides={"robot.sole.polygon": [[-0.1, -0.05], [0.1, -0.05], [0.1, 0.05]]})
+    assert len(ok.robot.sole.polygon) == 3
+    with pytest.raises(ConfigError, match="convex"):
+        load_config(overrides={"robot.sole.polygon": [[0, 0], [0, 1], [1, 0]]})  # clockwise
+
+
+def test_parse_set_option():
+    assert parse_set_option("gait.step_height=0") == ("gait.step_height", 0)
+    assert parse_set_option("gait.zmp_compensation=false") == ("gait.zmp_compensation", False)
+    assert parse_set_option("gait.cycle=min") == ("gait.cycle", "min")
+    with pytest.raises(ConfigError):
+        parse_set_option("gait.step_height")

@@ -1,0 +1,135 @@
+"""The whole planning pipeline: the issue's acceptance figures, each able to fail."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from antislip import InfeasibleGait, UnreachablePose, load_config, plan
+from antislip.footsteps import DOUBLE
+from antislip.kinematics import leg_fk
+
+FRICTION_TOL = 1e-9  # N*m: floating-point slack on |M_z| <= T_fcri
+ZMP_RMS_TARGET = 0.005  # m, single support, Cases 1 and 3
+PREVIEW_TARGET = 0.005  # m, Case 2 (continuous reference)
+
+
+@pytest.fixture(scope="module")
+def plans():
+    cfg = load_config()
+    return {c: plan(cfg, case=c) for c in (1, 2, 3, 4)}
+
+
+def test_arrays_have_the_documented_shapes(plans):
+    p = plans[1]
+    n = p.t.size
+    a = p.arrays()
+    for k, shape in [("com", (n, 3)), ("zmp_ref", (n, 2)), ("zmp_pend_ref", (n, 2)),
+                     ("zmp_model", (n, 2)), ("ankle_left", (n, 3)), ("ankle_right", (n, 3)),
+                     ("support", (n,)), ("mz_required", (n,)), ("t_fcri", (n,)), ("q", (n, 12))]:
+        assert a[k].shape == shape, k
+    assert len(a["joint_names"]) == 12
+    np.testing.assert_allclose(np.diff(p.t), 0.001)
+
+
+def test_case1_yaw_moment_never_exceeds_t_fcri(plans):
+    p = plans[1]
+    assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)
+    ss = p.support != DOUBLE
+    assert np.max(np.abs(p.mz_required[ss]) / p.t_fcri[ss]) > 0.99  # the limit is used
+
+
+def test_case3_quartic_swing_exceeds_the_limit(plans):
+    ratio = plans[3].summary["mz_ratio_max"]
+    assert 1.25 < ratio < 1.6  # NOTES.md: ~6D/T² vs 4D/T²
+    assert plans[4].summary["mz_ratio_max"] == pytest.approx(1.45, abs=0.05)
+
+
+def test_compensated_cases_follow_the_reference(plans):
+    for c in (1, 3):
+        s = plans[c].summary
+        assert max(s["zmp_model_err_rms_m"]) < ZMP_RMS_TARGET, c
+        assert max(s["zmp_model_err_max_m"]) < 2 * ZMP_RMS_TARGET, c
+
+
+def test_uncompensated_cases_visibly_do_not(plans):
+    for c in (2, 4):
+        s = plans[c].summary
+        assert s["zmp_model_err_rms_m"][0] > 0.05, c  # tens of mm: the swing leg's effect
+        assert s["zmp_model_err_max_m"][1] > 0.02, c
+
+
+def test_preview_tracking_of_the_continuous_reference(plans):
+    assert max(plans[2].summary["preview_err_max_m"]) < PREVIEW_TARGET
+    # the compensated reference jumps where the swing acceleration switches; still small
+    assert max(plans[1].summary["preview_err_max_m"]) < 2 * PREVIEW_TARGET
+
+
+def test_swings_land_exactly_on_the_footholds(plans):
+    p = plans[1]
+    for sw in p.timeline.swings:
+        ank = p.ankle_left if sw.leg == 0 else p.ankle_right
+        k1 = sw.k0 + sw.n
+        np.testing.assert_allclose(ank[k1], sw.p_to, atol=1e-15)
+        np.testing.assert_allclose(ank[k1 - 1], sw.p_to, atol=2e-5)  # arrives at rest
+        assert np.all(np.diff(ank[sw.k0 : k1 + 1, 0]) >= -1e-15)
+    assert np.all(np.abs(p.com_vel[-1]) < 5e-3)  # comes to rest over the final ZMP
+    np.testing.assert_allclose(p.com[-1, :2], p.zmp_ref[-1], atol=2e-3)
+
+
+def test_joint_angles_reproduce_the_ankles_by_fk(plans):
+    p = plans[1]
+    g = p.config.robot.geometry
+    for leg, sign, ank in ((0, 1.0, p.ankle_left), (1, -1.0, p.ankle_right)):
+        hip = p.pelvis + [0.0, sign * g.hip_width / 2, 0.0]
+        fk = leg_fk(p.q[:, 6 * leg : 6 * leg + 6], hip, np.eye(3), g.thigh_length, g.shank_length)
+        np.testing.assert_allclose(fk["p_world_ankle"], ank, atol=1e-9)
+        np.testing.assert_allclose(fk["R_world_foot"], np.broadcast_to(np.eye(3), fk["R_world_foot"].shape), atol=1e-9)
+
+
+def test_mz_pend_is_used_and_small(plans):
+    s = plans[1].summary
+    assert 0.5 < s["mz_pend_max_nm"] < 10.0  # "a few N·m" (NOTES.md)
+    assert s["mpend_last_change_nm"] < plans[1].config.planner.mpend_tol
+
+
+def test_deterministic():
+    cfg = load_config(overrides={"gait.steps": 2})
+    a, b = plan(cfg, 1), plan(cfg, 1)
+    for k, v in a.arrays().items():
+        np.testing.assert_array_equal(v, b.arrays()[k])
+
+
+def test_distributed_preset_plans():
+    p = plan(load_config(overrides={"robot.mass_distribution": "distributed"}), case=1)
+    assert p.summary["mz_ratio_max"] <= 1.0 + FRICTION_TOL
+
+
+def test_unreachable_step_names_time_and_distance():
+    cfg = load_config(overrides={"gait.step_length": 0.8, "gait.cycle": 1.2})
+    with pytest.raises(UnreachablePose) as ei:
+        plan(cfg, case=3)
+    assert ei.value.t_s > 1.8 and ei.value.distance_short_m > 0
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    step=st.floats(0.2, 0.45),
+    width=st.floats(0.14, 0.24),
+    mu=st.floats(0.3, 0.7),
+    shank=st.floats(4.0, 14.0),
+    height=st.floats(0.0, 0.06),
+)
+def test_property_fastest_friction_plan_keeps_the_limit(step, width, mu, shank, height):
+    """For any robot / floor, the friction-constrained plan at its minimum cycle keeps
+    |M_z^pend + M_z^swg| ≤ T_fcri at every sample."""
+    cfg = load_config(overrides={
+        "gait.step_length": step, "gait.step_width": width, "ground.mu_design": mu,
+        "ground.mu_static": 0.8, "robot.mass.shank_foot": shank, "gait.step_height": height,
+        "gait.cycle": "min", "gait.steps": 3, "robot.geometry.hip_width": width,
+    })
+    try:
+        p = plan(cfg, case=1)
+    except InfeasibleGait:
+        return  # allowed: reported, not silently violated
+    assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)

@@ -1,0 +1,116 @@
+"""Swing planning (Eqs. 20-25): friction bang-coast-bang, quartic baseline, quartic lift."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from antislip import InfeasibleGait
+from antislip.swing import (
+    acceleration_bounds,
+    bang_coast_bang,
+    lift_z,
+    max_bang_bang_distance,
+    min_swing_time,
+    min_swing_time_constant,
+    quartic_x,
+)
+
+DT = 0.001
+BOUND_TOL = 1e-12  # m/s², floating-point slack on the acceleration bounds
+LAND_TOL = 1e-12  # m, m/s
+
+
+def _integrate(a_held, dt):
+    u = a_held[:-1]
+    v = np.concatenate([[0.0], np.cumsum(u) * dt])
+    x = np.concatenate([[0.0], np.cumsum(v[:-1] * dt + 0.5 * u * dt * dt)])
+    return x, v
+
+
+def test_constant_bound_matches_the_closed_form_of_notes():
+    A, n, D = 15.0, 475, 0.8
+    sx = bang_coast_bang(np.full(n, A), np.full(n, A), D, DT)
+    T = n * DT
+    v = (A * T - np.sqrt(A * A * T * T - 4 * A * D)) / 2
+    assert sx.t_ac == pytest.approx(v / A, abs=1e-5)
+    assert sx.t_de == pytest.approx(v / A, abs=1e-5)
+    assert np.max(sx.v) == pytest.approx(v, rel=1e-4)
+    assert min_swing_time_constant(0.88, 15.564653927) == pytest.approx(0.4756, abs=1e-4)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n=st.integers(50, 600),
+    seed=st.integers(0, 10_000),
+    frac=st.floats(0.05, 1.0),
+)
+def test_property_lands_exactly_and_never_exceeds_the_bounds(n, seed, frac):
+    rng = np.random.default_rng(seed)
+    a_up = rng.uniform(5, 20, n)
+    a_dn = rng.uniform(5, 20, n)
+    d = frac * max_bang_bang_distance(a_up, a_dn, DT)
+    sx = bang_coast_bang(a_up, a_dn, d, DT)
+    u = sx.a[:-1]
+    assert np.all(u <= a_up + BOUND_TOL) and np.all(u >= -a_dn - BOUND_TOL)
+    x, v = _integrate(sx.a, DT)
+    assert abs(x[-1] - d) < 1e-9 and abs(v[-1]) < 1e-9
+    assert sx.x[-1] == d and sx.v[-1] == 0.0
+    assert np.all(np.diff(sx.x) >= -1e-15)  # never walks backwards
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    tf=st.floats(10.0, 40.0),
+    mz=st.floats(-5.0, 5.0),
+    dy=st.sampled_from([0.172, -0.172, 0.25, -0.1]),
+)
+def test_property_planned_yaw_moment_never_exceeds_t_fcri(tf, mz, dy):
+    """|M_z^pend + M_z^swg| ≤ T_fcri at every sample, with M_z^swg = −m ẍ Δy (Eq. 8)."""
+    n, m = 470, 10.0
+    t_fcri = np.full(n, tf) * (1 + 0.1 * np.sin(np.linspace(0, 3, n)))
+    mz_pend = np.full(n, mz) * np.cos(np.linspace(0, 5, n))
+    a_up, a_dn = acceleration_bounds(t_fcri, mz_pend, m, dy)
+    d = 0.9 * max_bang_bang_distance(a_up, a_dn, DT)
+    sx = bang_coast_bang(a_up, a_dn, d, DT)
+    total = mz_pend - m * sx.a[:-1] * dy
+    assert np.all(np.abs(total) <= t_fcri * (1 + 1e-12))
+
+
+def test_too_short_a_swing_is_infeasible_and_says_so():
+    with pytest.raises(InfeasibleGait, match="too short"):
+        bang_coast_bang(np.full(100, 10.0), np.full(100, 10.0), 1.0, DT)
+    with pytest.raises(InfeasibleGait, match="M_z"):
+        bang_coast_bang(np.full(10, 1.0), np.full(10, -1.0), 0.001, DT)
+
+
+def test_quartic_baseline_peak_is_six_d_over_t_squared():
+    n, D = 475, 0.88
+    sx = quartic_x(D, n, DT)
+    T = n * DT
+    assert sx.x[0] == 0.0 and sx.x[-1] == D and sx.v[0] == 0 and sx.v[-1] == 0
+    assert sx.a[0] == 0 and sx.a[-1] == 0 and abs(sx.a[-2]) < 0.02 * np.max(np.abs(sx.a))
+    assert np.max(np.abs(sx.a)) == pytest.approx(6 * D / T**2, rel=1e-3)
+    # velocity is the derivative of the position
+    np.testing.assert_allclose(np.gradient(sx.x, DT)[1:-1], sx.v[1:-1], atol=2e-3)
+    # vs the friction-limited bang-bang: 4D/T²
+    A = 4 * D / T**2
+    bb = bang_coast_bang(np.full(n, A * 1.0001), np.full(n, A * 1.0001), D, DT)
+    assert np.max(np.abs(sx.a)) / np.max(np.abs(bb.a)) == pytest.approx(1.5, rel=1e-3)
+
+
+def test_lift_is_a_quartic_with_zero_velocity_and_acceleration_at_both_ends():
+    n, h = 476, 0.05
+    z, dz, ddz = lift_z(h, n, DT)
+    assert z[0] == 0 and z[-1] == 0 and dz[0] == 0 and dz[-1] == 0
+    assert ddz[0] == 0 and abs(ddz[-1]) < 1e-12
+    assert z[n // 2] == pytest.approx(h)
+    t = np.arange(n + 1) * DT
+    np.testing.assert_allclose(np.gradient(z, t)[2:-2], dz[2:-2], atol=5e-4)
+    np.testing.assert_allclose(np.gradient(dz, t)[2:-2], ddz[2:-2], atol=0.1)
+
+
+def test_min_swing_time_with_constant_bounds_is_the_closed_form():
+    A, D = 15.0, 0.88
+    t = min_swing_time(lambda T, n: (np.full(n, A), np.full(n, A)), D, DT / 4, 0.4)
+    assert t == pytest.approx(min_swing_time_constant(D, A), rel=1e-5)
