@@ -61,8 +61,16 @@ def cmd_config(args: argparse.Namespace) -> int:
 def cmd_limits(args: argparse.Namespace) -> int:
     from .limits import gait_limits
 
-    lim = gait_limits(_load(args))
+    cfg = _load(args)
+    lim = gait_limits(cfg)
     d = lim.as_dict()
+    if cfg.planner.model == "multibody":
+        from .planner import multibody_min_cycle
+
+        cycle, _ = multibody_min_cycle(cfg)
+        d["step_cycle_min_multibody_s"] = cycle
+        d["t_swing_min_multibody_s"] = cycle * (1 - cfg.gait.double_support_ratio)
+        d["speed_max_multibody_kmh"] = cfg.gait.step_length / cycle * 3.6
     if args.json:
         print(json.dumps(d, indent=2))
     else:

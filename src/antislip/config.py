@@ -209,6 +209,10 @@ class PlannerConfig:
         t_final_ds: final double-support transition to the stop, s.
         t_end_stand: standing time after the stop, s.
         gravity: m/s^2.
+        model: ``three_mass`` (the paper) or ``multibody``: correct the ZMP and the support-foot
+            yaw moment with the whole-body model (:mod:`antislip.multibody`).
+        mb_tol: stop the multibody rounds when the single-support ZMP error is below this, m.
+        mb_iterations: most multibody rounds.
         mpend_iterations: most rounds of the swing / pendulum-moment fixed point (Eq. 24).
         mpend_tol: stop when M_z^pend changes less than this between rounds, N*m; the swing is
             planned against T_fcri minus this margin, so the final plan keeps the limit exactly.
@@ -223,6 +227,11 @@ class PlannerConfig:
     t_final_ds: float = _rule("positive", default=1.0)
     t_end_stand: float = _rule("nonneg", default=1.0)
     gravity: float = _rule("positive", default=GRAVITY)
+    model: Literal["three_mass", "multibody"] = _rule(
+        "choice", default="three_mass", choices=("three_mass", "multibody")
+    )
+    mb_tol: float = _rule("positive", default=0.002)
+    mb_iterations: int = _rule("positive_int", default=12)
     mpend_iterations: int = _rule("positive_int", default=30)
     mpend_tol: float = _rule("positive", default=1e-3)
 

@@ -26,13 +26,13 @@ from .friction import t_fcri as t_fcri_fn
 from .io import write_json, write_npz
 from .kinematics import JOINT_NAMES, leg_ik
 from .limits import GaitLimits, gait_limits, sole_mean_radius
-from .lipm import cart_table_zmp
+from .lipm import cart_table_zmp, mz_pend
 from .preview import preview_gains, preview_track
 from .swing import acceleration_bounds, bang_coast_bang_batch, lift_z, quartic_x
 from .three_mass import point_mass_moment, zmp_of_point_masses
 from .zmp import compensated_pendulum_zmp, reference_zmp
 
-__all__ = ["GaitPlan", "plan", "CASES", "config_for_case"]
+__all__ = ["GaitPlan", "plan", "CASES", "config_for_case", "multibody_min_cycle"]
 
 #: The paper's four cases: (swing_x, zmp_compensation).
 CASES: dict[int, tuple[str, bool]] = {
@@ -63,12 +63,14 @@ class GaitPlan:
         zmp_ref: (N, 2) whole-robot reference ZMP, m.
         zmp_pend_ref: (N, 2) pendulum ZMP reference given to the preview controller, m.
         zmp_pend: (N, 2) pendulum (cart-table) ZMP of the planned CoM, m.
-        zmp_model: (N, 2) three-mass ZMP of the planned motion, m.
+        zmp_model: (N, 2) ZMP of the planned motion by ``planner.model`` (three-mass, or the
+            whole-body model of :mod:`antislip.multibody`), m.
         ankle_left, ankle_right: (N, 3) ankle centres, m; ankle_acc_left/right (N, 3), m/s².
         pelvis: (N, 3) pelvis (midpoint of the hip joints), m; the trunk stays upright.
         support: (N,) 0 double, 1 left, 2 right.
         mz_required: (N,) yaw moment on the support foot, Eq. 9 (about the support ankle; about
-            the ankle midpoint in double support), N*m.
+            the ankle midpoint in double support) by ``planner.model``, N*m.
+        zmp_three_mass, mz_three_mass: the same by the three-mass model (for comparison).
         mz_pend: (N,) its pendulum part, N*m.
         t_fcri: (N,) threshold friction moment, Eq. 11, N*m.
         q: (N, 12) joint angles, rad, columns ``joint_names``.
@@ -101,6 +103,8 @@ class GaitPlan:
     timeline: Timeline
     limits: GaitLimits
     summary: dict[str, Any] = field(default_factory=dict)
+    zmp_three_mass: np.ndarray | None = None
+    mz_three_mass: np.ndarray | None = None
 
     @property
     def dt(self) -> float:
@@ -134,7 +138,7 @@ class GaitPlan:
         names = [
             "t", "com", "com_vel", "com_acc", "zmp_ref", "zmp_pend_ref", "zmp_pend", "zmp_model",
             "ankle_left", "ankle_right", "ankle_acc_left", "ankle_acc_right", "pelvis", "support",
-            "mz_required", "mz_pend", "t_fcri", "q",
+            "mz_required", "mz_pend", "t_fcri", "q", "zmp_three_mass", "mz_three_mass",
         ]
         out = {k: getattr(self, k) for k in names}
         out["joint_names"] = np.array(self.joint_names)
@@ -176,13 +180,15 @@ def _lift_tables(cfg: Config, tl: Timeline, rbar: float) -> dict[int, tuple]:
 
 def _swing_tracks(
     cfg: Config, tl: Timeline, mz_pend_swings: list[np.ndarray], tf_rest: float,
-    lifts: dict[int, tuple], margin_nm: float,
+    lifts: dict[int, tuple], margin_nm: float, scale: list[float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
     """Ankle positions and accelerations (2, N, 3) with every swing filled in; T_fcri (N,).
 
     The friction swing keeps |M_z^pend + M_z^swg| ≤ T_fcri − ``margin_nm`` for the given
-    M_z^pend, so a change of M_z^pend below the margin cannot break the friction limit.
+    M_z^pend, so a change of M_z^pend below the margin cannot break the friction limit. The
+    multibody rounds shrink each swing's acceleration bounds by a factor ``scale[i]`` ≤ 1.
     """
+    scale = scale or [1.0] * len(tl.swings)
     r = cfg.robot
     dt = tl.dt
     pos = tl.p_world_ankle_static.copy()
@@ -195,8 +201,11 @@ def _swing_tracks(
             by_n.setdefault(sw.n, []).append(i)
         for n, idx in by_n.items():
             tf = lifts[n][2][:-1] - margin_nm
-            bounds = [acceleration_bounds(tf, mz_pend_swings[i][:-1], r.m_leg, tl.swings[i].dy)
-                      for i in idx]
+            bounds = [
+                tuple(scale[i] * b for b in acceleration_bounds(
+                    tf, mz_pend_swings[i][:-1], r.m_leg, tl.swings[i].dy))
+                for i in idx
+            ]
             res = bang_coast_bang_batch(
                 np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds]),
                 np.array([tl.swings[i].distance for i in idx]), dt,
@@ -230,6 +239,183 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else 0.0
 
 
+def _three_mass_stage(
+    cfg: Config, tl: Timeline, zmp_ref: np.ndarray, gains, lifts: dict, tf_rest: float, *,
+    margin: float, scale: list[float] | None = None, offset: np.ndarray | None = None,
+) -> dict[str, Any]:
+    """Swing ↔ M_z^pend fixed point of Eq. 24 → compensated reference → preview control.
+
+    ``scale`` shrinks each swing's acceleration bounds (multibody yaw correction); ``offset`` is
+    added to the pendulum reference (multibody ZMP correction).
+    """
+    r, gait, pl = cfg.robot, cfg.gait, cfg.planner
+    g = pl.gravity
+    friction = gait.swing_x == "friction"
+    mz_sw = [np.zeros(sw.n + 1) for sw in tl.swings]
+    max_iter = pl.mpend_iterations if friction else 1
+    iterations, change = 0, float("inf")
+    for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
+        pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
+        if gait.zmp_compensation:
+            pend_ref = compensated_pendulum_zmp(
+                zmp_ref, r.m_pend, [r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g
+            )
+        else:
+            pend_ref = zmp_ref
+        if offset is not None:
+            pend_ref = pend_ref + offset
+        st = preview_track(gains, pend_ref)  # (N, 4, 2)
+        zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
+        new = []
+        for sw in tl.swings:
+            sl = slice(sw.k0, sw.k0 + sw.n + 1)
+            new.append(mz_pend(r.m_pend, zmp_pend[sl], st[sl, 2, :], sw.p_support[None, :2]))
+        change = max(float(np.max(np.abs(a - b))) for a, b in zip(new, mz_sw))
+        if change < pl.mpend_tol:
+            break  # the arrays of this round already satisfy the limit (margin >= change)
+        mz_sw = new
+    if friction and change >= pl.mpend_tol:
+        raise InfeasibleGait(
+            "yaw friction (Eq. 24): M_z^pend fixed point did not converge", change,
+            pl.mpend_tol, "N*m", f"after {iterations} rounds; raise planner.mpend_iterations",
+        )
+    n = tl.t.size
+    com = np.column_stack([st[:, 0, 0], st[:, 0, 1], np.full(n, r.com_height)])
+    com_acc = np.column_stack([st[:, 2, 0], st[:, 2, 1], np.zeros(n)])
+    return {"pos": pos, "acc": acc, "tf_all": tf_all, "info": info, "st": st,
+            "pend_ref": pend_ref, "zmp_pend": zmp_pend, "iterations": iterations,
+            "change": change, "com": com, "com_acc": com_acc}
+
+
+def _hip_and_joints(
+    cfg: Config, tl: Timeline, com: np.ndarray, pos: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pelvis (CoM minus the fixed offset, upright trunk) and the joint angles by IK."""
+    geo = cfg.robot.geometry
+    pelvis = com - np.array([0.0, 0.0, cfg.robot.com_height - geo.hip_height])
+    q = np.empty((tl.t.size, 12))
+    for leg, (sign, name) in enumerate(((1.0, "left"), (-1.0, "right"))):
+        hip = pelvis + np.array([0.0, sign * geo.hip_width / 2, 0.0])
+        q[:, 6 * leg : 6 * leg + 6] = leg_ik(
+            hip, np.eye(3), pos[leg], np.eye(3), geo.thigh_length, geo.shank_length,
+            t_s=tl.t, leg=name,
+        )
+    return pelvis, q
+
+
+def _three_mass_yaw(cfg, tl, com, com_acc, pos, acc) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 9 about O: (M_z^pend + M_z^swg, M_z^pend), each (N,)."""
+    r, g = cfg.robot, cfg.planner.gravity
+    o = _support_point(tl, pos)
+    mzp = point_mass_moment(o, com, com_acc, r.m_pend, g)[:, 2]
+    legs = np.zeros(tl.t.size)
+    for sw in tl.swings:
+        sl = slice(sw.k0, sw.k0 + sw.n)
+        legs[sl] = point_mass_moment(sw.p_support, pos[sw.leg, sl], acc[sw.leg, sl], r.m_leg, g)[
+            :, 2
+        ]
+    return mzp + legs, mzp
+
+
+def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q):
+    """Correct the plan with the whole-body model (``planner.model: multibody``).
+
+    Each round computes the whole-body ZMP and support-ankle yaw moment of the current joint
+    motion (:mod:`antislip.multibody`), then
+    - ZMP: feeds the error back into the pendulum reference (Kajita 2003's second stage);
+    - yaw (friction swing): scales each swing's acceleration bounds by T_fcri / max|M_z| of
+      that swing (slightly less), so the multibody moment meets T_fcri at its peak;
+    and re-plans swing, preview and IK. It stops when the single-support ZMP error is below
+    ``planner.mb_tol`` with the yaw limit kept, when the error stops improving, or after
+    ``planner.mb_iterations`` rounds; the best round that keeps the yaw limit is returned.
+    """
+    from .multibody import whole_body
+
+    pl = cfg.planner
+    friction = cfg.gait.swing_x == "friction"
+    ss = tl.support != DOUBLE
+    offset = np.zeros_like(zmp_ref)
+    margin = pl.mpend_tol if friction else 0.0
+    scale = [1.0] * len(tl.swings)
+    rounds: list[dict[str, Any]] = []
+    best = None
+    for rnd in range(1, pl.mb_iterations + 1):
+        wb = whole_body(cfg, pelvis, q, tl.dt)
+        err = wb.zmp - zmp_ref
+        e_max = float(np.max(np.abs(err[ss])))
+        mz_mb = wb.moment_about(_support_point(tl, stage["pos"]))[:, 2]
+        tf = stage["tf_all"]
+        per_swing = [float(np.max(np.abs(mz_mb[sw.k0 : sw.k0 + sw.n]) / tf[sw.k0 : sw.k0 + sw.n]))
+                     for sw in tl.swings]
+        ratio = float(np.max(np.abs(mz_mb[ss]) / tf[ss]))
+        rounds.append({
+            "round": rnd, "zmp_err_max_m": np.max(np.abs(err[ss]), axis=0).tolist(),
+            "zmp_err_rms_m": np.sqrt(np.mean(err[ss] ** 2, axis=0)).tolist(),
+            "mz_ratio_max": ratio, "swing_bound_scale": list(scale),
+        })
+        ok_yaw = (not friction) or ratio <= 1.0
+        if ok_yaw and (best is None or e_max < best[0]):
+            best = (e_max, stage, pelvis, q, wb)
+        if ok_yaw and e_max < pl.mb_tol:
+            break
+        settled = rnd > 2 and rounds[-2]["swing_bound_scale"] == scale
+        if settled and ok_yaw and e_max > 0.98 * max(rounds[-2]["zmp_err_max_m"]):
+            break  # stopped improving (and the yaw scaling has settled)
+        if rnd == pl.mb_iterations:
+            break
+        offset = offset - err
+        if friction:
+            scale = [s * min(1.0, (1.0 - 2e-3) / r) if r > 1.0 - 2e-3 else s
+                     for s, r in zip(scale, per_swing)]
+        stage = _three_mass_stage(cfg, tl, zmp_ref, gains, lifts, tf_rest, margin=margin,
+                                  scale=scale, offset=offset)
+        pelvis, q = _hip_and_joints(cfg, tl, stage["com"], stage["pos"])
+    if best is None:
+        raise InfeasibleGait(
+            "yaw friction, multibody model: |M_z| exceeds T_fcri", rounds[-1]["mz_ratio_max"],
+            1.0, "x T_fcri", f"after {len(rounds)} rounds; lengthen gait.cycle",
+        )
+    _, stage, pelvis, q, wb = best
+    return stage, pelvis, q, wb, rounds
+
+
+def multibody_min_cycle(cfg: Config) -> tuple[float, GaitPlan | None]:
+    """Shortest step cycle whose multibody plan keeps |M_z| ≤ T_fcri (friction swing), s.
+
+    Bisection over whole samples of single support, starting from the three-mass minimum;
+    each trial is a full multibody plan. Returns the cycle and its plan.
+    """
+    cfg = cfg.with_overrides({"planner.model": "multibody", "gait.swing_x": "friction"})
+    dt, r = cfg.planner.dt, cfg.gait.double_support_ratio
+    lim = gait_limits(cfg)
+    lo = math.ceil(lim.t_swing_min_s / dt - 1e-9)  # samples of single support
+
+    def attempt(n_ss: int) -> GaitPlan | None:
+        try:
+            return plan(cfg.with_overrides({"gait.cycle": n_ss * dt / (1 - r)}))
+        except InfeasibleGait:
+            return None
+
+    best = attempt(lo)
+    if best is not None:
+        return lo * dt / (1 - r), best
+    hi = lo
+    while best is None:
+        lo, hi = hi, int(math.ceil(hi * 1.1))
+        if hi * dt > 10.0:
+            raise InfeasibleGait("yaw friction, multibody model", hi * dt, 10.0, "s",
+                                 "no single-support time up to 10 s keeps the limit")
+        best = attempt(hi)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        p = attempt(mid)
+        if p is None:
+            lo = mid
+        else:
+            hi, best = mid, p
+    return hi * dt / (1 - r), best
+
+
 def plan(config: Config, case: int | None = None) -> GaitPlan:
     """Plan a walk (Sections 3-4 of Zhao & Gao 2019).
 
@@ -250,6 +436,10 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
         UnreachablePose: an ankle leaves the leg's reach.
     """
     cfg = config_for_case(config, case)
+    if (cfg.gait.cycle == "min" and cfg.planner.model == "multibody"
+            and cfg.gait.swing_x == "friction"):
+        cycle, best = multibody_min_cycle(cfg)
+        return best if best is not None else plan(cfg.with_overrides({"gait.cycle": cycle}))
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity
     lim = gait_limits(cfg)
@@ -267,73 +457,36 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
     n_all = tl.t.size
     zmp_ref = reference_zmp(tl.t, tl.zmp_knots)
     gains = preview_gains(pl.dt, r.com_height, g, pl.q_e, pl.r, pl.preview_horizon)
-    mz_sw = [np.zeros(sw.n + 1) for sw in tl.swings]
     lifts = _lift_tables(cfg, tl, rbar)
     tf_rest = float(t_fcri_fn(cfg.ground.mu_design, r.m_pend, r.m_leg, r.m_leg, 0.0, rbar, g))
-    iterations = 0
-    change = float("inf")
     friction = gait.swing_x == "friction"
-    max_iter = pl.mpend_iterations if friction else 1
-    margin = pl.mpend_tol if friction else 0.0
-    for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
-        pos, acc, tf_all, swing_info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin)
-        if gait.zmp_compensation:
-            pend_ref = compensated_pendulum_zmp(
-                zmp_ref, r.m_pend, [r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g
-            )
-        else:
-            pend_ref = zmp_ref
-        st = preview_track(gains, pend_ref)  # (N, 4, 2)
-        com_acc2 = st[:, 2, :]
-        zmp_pend = cart_table_zmp(st[:, 0, :], com_acc2, r.com_height, g)
-        new = []
-        for sw in tl.swings:
-            sl = slice(sw.k0, sw.k0 + sw.n + 1)
-            p = zmp_pend[sl]
-            a = com_acc2[sl]
-            new.append(
-                r.m_pend * ((p[:, 0] - sw.p_support[0]) * a[:, 1] - (p[:, 1] - sw.p_support[1]) * a[:, 0])
-            )
-        change = max(float(np.max(np.abs(a - b))) for a, b in zip(new, mz_sw))
-        if change < pl.mpend_tol:
-            break  # the arrays of this round already satisfy the limit (margin >= change)
-        mz_sw = new
-    if friction and change >= pl.mpend_tol:
-        raise InfeasibleGait(
-            "yaw friction (Eq. 24): M_z^pend fixed point did not converge", change,
-            pl.mpend_tol, "N*m", f"after {iterations} rounds; raise planner.mpend_iterations",
+    ss = tl.support != DOUBLE
+    stage = _three_mass_stage(cfg, tl, zmp_ref, gains, lifts, tf_rest,
+                              margin=pl.mpend_tol if friction else 0.0)
+    pelvis, q = _hip_and_joints(cfg, tl, stage["com"], stage["pos"])
+    mb_rounds: list[dict[str, Any]] = []
+    wb = None
+    if pl.model == "multibody":
+        stage, pelvis, q, wb, mb_rounds = _multibody_rounds(
+            cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q
         )
-
-    com = np.column_stack([st[:, 0, 0], st[:, 0, 1], np.full(n_all, r.com_height)])
+    pos, acc, tf_all, swing_info = stage["pos"], stage["acc"], stage["tf_all"], stage["info"]
+    st, pend_ref, zmp_pend = stage["st"], stage["pend_ref"], stage["zmp_pend"]
+    iterations, change = stage["iterations"], stage["change"]
+    com, com_acc = stage["com"], stage["com_acc"]
     com_vel = np.column_stack([st[:, 1, 0], st[:, 1, 1], np.zeros(n_all)])
-    com_acc = np.column_stack([com_acc2, np.zeros(n_all)])
-    zmp_model = zmp_of_point_masses(
+    zmp_3m = zmp_of_point_masses(
         [r.m_pend, r.m_leg, r.m_leg], [com, pos[0], pos[1]], [com_acc, acc[0], acc[1]], g
     )
-    # Yaw moment on the support foot (Eq. 9) about O.
-    o = _support_point(tl, pos)
-    mz_pend_all = point_mass_moment(o, com, com_acc, r.m_pend, g)[:, 2]
-    mz_legs = np.zeros(n_all)
-    for sw in tl.swings:
-        sl = slice(sw.k0, sw.k0 + sw.n)
-        mz_legs[sl] = point_mass_moment(
-            sw.p_support, pos[sw.leg, sl], acc[sw.leg, sl], r.m_leg, g
-        )[:, 2]
-    mz_required = mz_pend_all + mz_legs
-
-    # Hip trajectory (fixed offset, upright trunk) and joints by IK.
+    mz_3m, mz_pend_all = _three_mass_yaw(cfg, tl, com, com_acc, pos, acc)
+    if wb is not None:
+        zmp_model = wb.zmp
+        mz_required = wb.moment_about(_support_point(tl, pos))[:, 2]
+    else:
+        zmp_model, mz_required = zmp_3m, mz_3m
     geo = r.geometry
-    pelvis = com - np.array([0.0, 0.0, r.com_height - geo.hip_height])
     hw = geo.hip_width / 2
-    q = np.empty((n_all, 12))
-    for leg, (sign, name) in enumerate(((1.0, "left"), (-1.0, "right"))):
-        hip = pelvis + np.array([0.0, sign * hw, 0.0])
-        q[:, 6 * leg : 6 * leg + 6] = leg_ik(
-            hip, np.eye(3), pos[leg], np.eye(3), geo.thigh_length, geo.shank_length,
-            t_s=tl.t, leg=name,
-        )
 
-    ss = tl.support != DOUBLE
     err_pend = zmp_pend - pend_ref
     err_model = (zmp_model - zmp_ref)[ss]
     reach = geo.thigh_length + geo.shank_length
@@ -364,6 +517,11 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
         "knee_min_rad": float(np.min(q[:, [3, 9]])),
         "leg_extension_max": d_hip / reach,
         "preview_gains_dare_residual": gains.dare_residual,
+        "model": pl.model,
+        "multibody_rounds": mb_rounds,
+        "zmp_three_mass_err_max_m": [float(np.max(np.abs((zmp_3m - zmp_ref)[ss][:, i])))
+                                     for i in (0, 1)],
+        "mz_three_mass_ratio_max": float(np.max(np.abs(mz_3m[ss]) / tf_all[ss])),
         "swings": swing_info,
     }
     return GaitPlan(
@@ -372,6 +530,6 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
         ankle_left=pos[0], ankle_right=pos[1], ankle_acc_left=acc[0], ankle_acc_right=acc[1],
         pelvis=pelvis, support=tl.support, mz_required=mz_required, mz_pend=mz_pend_all,
         t_fcri=tf_all, q=q, joint_names=JOINT_NAMES, case=case, config=cfg, timeline=tl,
-        limits=lim, summary=summary,
+        limits=lim, summary=summary, zmp_three_mass=zmp_3m, mz_three_mass=mz_3m,
     )
 

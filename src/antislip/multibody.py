@@ -1,0 +1,171 @@
+"""Whole-body (multibody) ZMP and support-ankle moments of a planned joint motion.
+
+The three-mass model (Sec. 2) lumps the thighs into the pendulum and the shank and foot into a
+point at the ankle. Here every link is a rigid body with the config's mass, mass centre and
+inertia: trunk (pelvis frame), and per leg thigh, shank and foot, placed by the planner's own
+forward kinematics (:func:`antislip.kinematics.leg_fk`). Velocities and accelerations come from
+central finite differences at the plan's sample period.
+
+The moment the floor must supply about a point P (cf. Eq. 2, plus the links' rotation):
+
+    M_P = Σ_i (c_i − P) × m_i (c̈_i + g e_z) + Σ_i ḣ_i,   ḣ_i = I_i ω̇_i + ω_i × I_i ω_i,
+
+with I_i the world-frame inertia about the mass centre c_i. The ZMP is the floor point where
+M_x = M_y = 0:
+
+    p_x = [Σ (x_i F_iz − z_i F_ix) − Σ ḣ_iy] / Σ F_iz,   p_y = [Σ (y_i F_iz − z_i F_iy) + Σ ḣ_ix] / Σ F_iz,
+
+F_i = m_i (c̈_i + g e_z). The yaw moment on the support foot is M_z about its ankle (Eq. 9's
+multibody counterpart: M_z of the static support foot is zero, the support shank's is kept).
+Pure numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import Config
+from .kinematics import leg_fk
+
+__all__ = ["Link", "LinkMotion", "robot_links", "link_motion", "WholeBody", "whole_body"]
+
+
+@dataclass(frozen=True)
+class Link:
+    """One rigid link: name, mass (kg), mass centre in its frame (m), principal inertia (kg m²)."""
+
+    name: str
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+
+def robot_links(cfg: Config) -> dict[str, Link]:
+    """The seven links of the robot from the resolved config."""
+    r = cfg.robot
+    s, g = r.segments, r.geometry
+    m_foot = r.mass.shank_foot * s.foot_mass_fraction
+    m_shank = r.mass.shank_foot - m_foot
+    links = {"trunk": Link("trunk", r.mass.trunk, np.array(s.trunk_com), np.array(s.trunk_inertia))}
+    for side in ("left", "right"):
+        links[f"{side}_thigh"] = Link(f"{side}_thigh", r.mass.thigh,
+                                      np.array([0.0, 0.0, -s.thigh_com_fraction * g.thigh_length]),
+                                      np.array(s.thigh_inertia))
+        links[f"{side}_shank"] = Link(f"{side}_shank", m_shank,
+                                      np.array([0.0, 0.0, -s.shank_com_fraction * g.shank_length]),
+                                      np.array(s.shank_inertia))
+        links[f"{side}_foot"] = Link(f"{side}_foot", m_foot, np.array(s.foot_com),
+                                     np.array(s.foot_inertia))
+    return links
+
+
+@dataclass(frozen=True)
+class LinkMotion:
+    """A link's motion: mass centre c (N, 3) and orientation R (N, 3, 3) in the world."""
+
+    link: Link
+    c: np.ndarray
+    R: np.ndarray
+
+
+def link_motion(cfg: Config, pelvis: np.ndarray, q: np.ndarray) -> list[LinkMotion]:
+    """Place every link from the pelvis trajectory (upright trunk) and the joint angles.
+
+    Args:
+        cfg: resolved config.
+        pelvis: (N, 3) pelvis position, m.
+        q: (N, 12) joint angles (left leg then right), rad.
+    """
+    g = cfg.robot.geometry
+    links = robot_links(cfg)
+    n = pelvis.shape[0]
+    eye = np.broadcast_to(np.eye(3), (n, 3, 3))
+    out = [LinkMotion(links["trunk"], pelvis + links["trunk"].com, eye)]
+    for leg, (side, sign) in enumerate((("left", 1.0), ("right", -1.0))):
+        hip = pelvis + np.array([0.0, sign * g.hip_width / 2, 0.0])
+        fk = leg_fk(q[:, 6 * leg : 6 * leg + 6], hip, np.eye(3), g.thigh_length, g.shank_length)
+        for part, origin, R in (
+            ("thigh", hip, fk["R_world_thigh"]),
+            ("shank", fk["p_world_knee"], fk["R_world_shank"]),
+            ("foot", fk["p_world_ankle"], fk["R_world_foot"]),
+        ):
+            lk = links[f"{side}_{part}"]
+            out.append(LinkMotion(lk, origin + R @ lk.com, R))
+    return out
+
+
+def _second_difference(x: np.ndarray, dt: float) -> np.ndarray:
+    a = np.zeros_like(x)
+    a[1:-1] = (x[2:] - 2.0 * x[1:-1] + x[:-2]) / (dt * dt)
+    return a
+
+
+def _angular_velocity(R: np.ndarray, dt: float) -> np.ndarray:
+    """ω from central differences: [ω]× = Ṙ Rᵀ (world frame), (N, 3)."""
+    dR = np.zeros_like(R)
+    dR[1:-1] = (R[2:] - R[:-2]) / (2.0 * dt)
+    W = dR @ np.swapaxes(R, 1, 2)
+    return 0.5 * np.stack([W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0],
+                           W[:, 1, 0] - W[:, 0, 1]], axis=1)
+
+
+def _spin_rate(m: LinkMotion, dt: float) -> np.ndarray:
+    """ḣ = I ω̇ + ω × I ω about the mass centre, world frame, (N, 3)."""
+    w = _angular_velocity(m.R, dt)
+    wd = np.zeros_like(w)
+    wd[1:-1] = (w[2:] - w[:-2]) / (2.0 * dt)
+    # I_world v = R diag(I) Rᵀ v
+    def iw(v: np.ndarray) -> np.ndarray:
+        local = np.einsum("nji,nj->ni", m.R, v) * m.link.inertia
+        return np.einsum("nij,nj->ni", m.R, local)
+
+    return iw(wd) + np.cross(w, iw(w))
+
+
+@dataclass(frozen=True)
+class WholeBody:
+    """Whole-body dynamics of a planned motion.
+
+    Attributes:
+        zmp: (N, 2) multibody ZMP, m.
+        force: (N, 3) Σ m_i (c̈_i + g e_z): the floor's total reaction force, N.
+        moment_origin: (N, 3) M about the world origin (the formula above with P = 0), N*m.
+        links: the link motions used.
+        link_force, link_moment_origin: per link name, its F_i and M_0,i (N, 3).
+    """
+
+    zmp: np.ndarray
+    force: np.ndarray
+    moment_origin: np.ndarray
+    links: list[LinkMotion]
+    link_force: dict[str, np.ndarray]
+    link_moment_origin: dict[str, np.ndarray]
+
+    def moment_about(self, p_world: np.ndarray, names: list[str] | None = None) -> np.ndarray:
+        """M_P = M_0 − P × F of all links (or of the named ones), (N, 3), N*m."""
+        P = np.asarray(p_world, dtype=float)
+        if names is None:
+            return self.moment_origin - np.cross(P, self.force)
+        m0 = sum(self.link_moment_origin[k] for k in names)
+        f = sum(self.link_force[k] for k in names)
+        return m0 - np.cross(P, f)
+
+
+def whole_body(cfg: Config, pelvis: np.ndarray, q: np.ndarray, dt: float) -> WholeBody:
+    """Multibody ZMP and floor wrench of a joint motion (see module docstring)."""
+    gvec = np.array([0.0, 0.0, cfg.planner.gravity])
+    motions = link_motion(cfg, pelvis, q)
+    F = np.zeros_like(pelvis)
+    M0 = np.zeros_like(pelvis)
+    lf, lm = {}, {}
+    for m in motions:
+        f = m.link.mass * (_second_difference(m.c, dt) + gvec)
+        mo = np.cross(m.c, f) + _spin_rate(m, dt)
+        lf[m.link.name], lm[m.link.name] = f, mo
+        F += f
+        M0 += mo
+    zmp = np.column_stack([-M0[:, 1] / F[:, 2], M0[:, 0] / F[:, 2]])
+    return WholeBody(zmp=zmp, force=F, moment_origin=M0, links=motions, link_force=lf,
+                     link_moment_origin=lm)
