@@ -1,4 +1,4 @@
-"""Command-line interface: ``antislip config|limits|plan|demo ...``.
+"""Command-line interface: ``antislip config|limits|plan|model|simulate|cases|demo ...``.
 
 Every :class:`~antislip.errors.AntislipError` (bad config, infeasible gait, unreachable pose)
 becomes one line on stderr and exit code 2 — never a traceback, never a partial output file.
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -105,15 +106,86 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_demo(args: argparse.Namespace) -> int:
+def cmd_model(args: argparse.Namespace) -> int:
+    from .sim import write_mjcf
+
+    path = write_mjcf(_load(args), args.out)
+    print(f"wrote {path}  (view: python -m mujoco.viewer --mjcf {path})")
+    return 0
+
+
+def _sim_progress(desc: str, enabled: bool):
+    from tqdm import tqdm
+
+    bar = tqdm(total=1000, desc=desc, unit="‰", disable=not enabled, leave=False,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}")
+
+    def cb(frac: float) -> None:
+        bar.update(int(frac * 1000) - bar.n)
+
+    return bar, cb
+
+
+def _print_sim_metrics(m: dict) -> None:
+    def f(k: str, scale: float = 1.0, unit: str = "") -> str:
+        v = m.get(k)
+        return "—" if v is None else f"{v * scale:.3f}{unit}"
+
+    print(
+        f"  fell: {m.get('fell')}, max |yaw| {f('max_abs_yaw_deg', unit='°')}, final yaw "
+        f"{f('final_yaw_deg', unit='°')}, ZMP error max/RMS {f('max_zmp_error_m', 1e3)}/"
+        f"{f('rms_zmp_error_m', 1e3)} mm, min ZMP margin {f('min_zmp_margin_m', 1e3)} mm, "
+        f"foot slip {f('max_foot_yaw_slip_deg', unit='°')}, distance {f('distance_m', unit=' m')}"
+        f", {f('realtime_factor', unit='x')} real time"
+    )
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
     from .planner import plan
+    from .sim import simulate
+
+    cfg = _load(args)
+    p = plan(cfg, args.case)
+    bar, cb = _sim_progress("simulate", not args.quiet)
+    res = simulate(p, progress=cb)
+    bar.close()
+    res.save(args.out)
+    print(f"case {args.case}: wrote {Path(args.out) / 'sim.npz'} and metrics.json")
+    _print_sim_metrics(res.metrics)
+    return 0
+
+
+def cmd_cases(args: argparse.Namespace) -> int:
+    from .cases import cases_markdown, run_cases
+
+    cfg = _load(args)
+    runs, robust = run_cases(cfg, args.out, video=args.video, robust=args.robustness,
+                             progress=not args.quiet, workers=args.workers)
+    print(cases_markdown([r.row for r in runs], robust), end="")
+    print(f"wrote {Path(args.out)}/cases.md, cases.csv, cases.json and the figures")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .cases import cases_markdown, run_cases
 
     cfg = _load(args)
     out = Path(args.out)
+    from .planner import plan
+    from .sim import simulate
+
     p = plan(cfg, 1)
     p.save(out / "plan-case1")
     _print_plan_summary(p)
-    print(f"outputs in {out / 'plan-case1'}")
+    bar, cb = _sim_progress("simulate case 1", True)
+    res = simulate(p, progress=cb)
+    bar.close()
+    res.save(out / "sim-case1")
+    print("simulated case 1:")
+    _print_sim_metrics(res.metrics)
+    runs, robust = run_cases(cfg, out / "cases", video=False, robust=False, progress=True)
+    print(cases_markdown([r.row for r in runs], robust), end="")
+    print(f"outputs in {out}/ (plan-case1, sim-case1, cases)")
     return 0
 
 
@@ -138,7 +210,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("demo", help="the main job: plan (and verify) Case 1 into ./antislip-demo")
+    p = sub.add_parser("model", help="write the MuJoCo model (MJCF with floor)")
+    _add_config_args(p)
+    p.add_argument("--out", required=True, metavar="robot.xml")
+    p.set_defaults(func=cmd_model)
+
+    p = sub.add_parser("simulate", help="plan and simulate one case in MuJoCo")
+    _add_config_args(p)
+    p.add_argument("--case", type=str, default="1", help="paper case 1-4 (default 1)")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("cases", help="the paper's four-case study in MuJoCo")
+    _add_config_args(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--video", action="store_true", help="also render an animated GIF of Case 1")
+    p.add_argument("--robustness", action="store_true",
+                   help="repeat every case over 3 servo gains x 3 floor frictions")
+    p.add_argument("--workers", type=int, default=2, help="processes for --robustness")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_cases)
+
+    p = sub.add_parser("demo", help="the main job: plan, simulate and the four-case study")
     _add_config_args(p)
     p.add_argument("--out", default="antislip-demo", metavar="DIR")
     p.set_defaults(func=cmd_demo)
@@ -147,6 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``antislip`` command; returns the exit code."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering (before mujoco)
     ap = build_parser()
     args = ap.parse_args(argv)
     try:

@@ -248,6 +248,9 @@ class SimConfig:
         pads_nx, pads_ny: sole contact pads along x and y (5 x 5 reaches the sole edges).
         fall_height: the run counts as a fall when the pelvis drops below this, m.
         fall_tilt_deg: ... or the trunk tilts more than this, deg.
+        feedforward: ``none`` (pure position servos, as the paper) or ``inverse_dynamics``:
+            add the joint torques the planned motion needs (deflection compensation; still open
+            loop, no feedback on the robot's state).
     """
 
     timestep: float = _rule("positive", default=0.001)
@@ -259,6 +262,9 @@ class SimConfig:
     pads_ny: int = _rule("positive_int", default=5)
     fall_height: float = _rule("positive", default=0.45)
     fall_tilt_deg: float = _rule("positive", default=30.0)
+    feedforward: Literal["none", "inverse_dynamics"] = _rule(
+        "choice", default="none", choices=("none", "inverse_dynamics")
+    )
 
 
 @dataclass(frozen=True)

@@ -106,7 +106,7 @@ def build_timeline(
     swings = []
     segments = []  # (k_start, k_end, support)
     segments.append((0, k, DOUBLE))
-    n_swings = steps + 1 if closing_step and steps > 1 else steps
+    n_swings = steps + 1 if closing_step else steps
     for i in range(1, n_swings + 1):
         leg = 1 if i % 2 == 1 else 0  # right first
         sup = 1 - leg

@@ -297,6 +297,8 @@ def min_swing_time(bounds_of_duration, distance_m: float, dt: float, t_guess: fl
     def slack(T: float) -> float:
         n = max(int(np.ceil(T / dt - 1e-9)), 20)
         a_up, a_dn = bounds_of_duration(T, n)
+        if min(a_up.min(), a_dn.min()) <= 0:  # e.g. a short lift unloads the sole: no swing
+            return -distance_m
         return max_bang_bang_distance(a_up, a_dn, T / n) - distance_m
 
     lo, hi = 0.5 * t_guess, 1.5 * t_guess
