@@ -43,18 +43,36 @@ def bench_drake(plan) -> None:
     zmp = PiecewisePolynomial.FirstOrderHold(t[knots], ref[knots].T)
     zc = plan.config.robot.com_height
 
+    g = plan.config.planner.gravity
+    # Drake's cost is ∫ |y − y_d|² Q_y + |ẍ|² R with the CoM acceleration as input; its default
+    # R = 0.1 smooths heavily. R = 1e-6 s⁴ makes it a near-exact tracker like ours.
+    r_drake = 1e-6
+
     def run():
         zp = ZmpPlanner()
-        zp.Plan(zmp, np.array([ref[0, 0], ref[0, 1], 0.0, 0.0]), zc)
+        zp.Plan(zmp, np.array([ref[0, 0], ref[0, 1], 0.0, 0.0]), zc, g, np.eye(2),
+                r_drake * np.eye(2))
         com = zp.get_nominal_com()
         return np.array([com.value(tk).ravel() for tk in t])
 
     times = _time(run, 5)
     com = run()
     ours = _median_plan_time
-    print(f"drake ZmpPlanner + 1 ms sampling: median {statistics.median(times) * 1e3:.1f} ms")
-    print(f"ratio ours/drake: {ours / statistics.median(times):.3f}")
-    print(f"max |CoM_ours - CoM_drake|: {np.max(np.abs(com[:, :2] - plan.com[:, :2])) * 1e3:.2f} mm")
+    from antislip.preview import preview_track
+
+    cfg = plan.config
+    gains = preview_gains(cfg.planner.dt, zc, g, cfg.planner.q_e, cfg.planner.r,
+                          cfg.planner.preview_horizon)
+    ours_cp = statistics.median(_time(lambda: preview_track(gains, ref), 20))
+    drake = statistics.median(times)
+    print(f"drake ZmpPlanner + 1 ms sampling: median {drake * 1e3:.1f} ms")
+    print(f"ours, preview control only (same reference, x and y): {ours_cp * 1e3:.2f} ms; "
+          f"ratio ours/drake {ours_cp / drake:.3f}")
+    print(f"ours, full plan (swing, compensation, preview, IK) / drake CoM only: "
+          f"{ours / drake:.3f}")
+    d = np.abs(com[:, :2] - plan.com[:, :2])
+    print(f"max |CoM_ours - CoM_drake| (Drake R = {r_drake:g}): {d.max() * 1e3:.2f} mm, "
+          f"RMS {np.sqrt(np.mean(d**2)) * 1e3:.2f} mm")
 
 
 _median_plan_time = float("nan")

@@ -189,6 +189,58 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fastest(args: argparse.Namespace) -> int:
+    from .fastest import fastest_gait
+
+    cfg = _load(args)
+    from tqdm import tqdm
+
+    bar = tqdm(total=cfg.fastest.max_evaluations, desc="fastest", unit="plan", leave=False,
+               disable=args.quiet)
+    res = fastest_gait(cfg, progress=lambda i, rec: bar.update(1))
+    bar.close()
+    out = Path(args.out)
+    path = res.write_yaml(out / "fastest.yaml")
+    from .io import write_json
+
+    write_json(out / "fastest.json", {
+        "speed_kmh": res.speed_kmh, "step_length": res.step_length, "cycle": res.cycle,
+        "double_support_ratio": res.double_support_ratio, "step_height": res.step_height,
+        "slack": res.constraints, "active": res.active, "evaluations": res.evaluations,
+        "optimizer": res.message, "history": res.history,
+    })
+    print(
+        f"fastest slip-free gait ({cfg.gait.swing_x} swing, {cfg.planner.model} model): "
+        f"{res.speed_kmh:.3f} km/h\n"
+        f"  step length {res.step_length:.4f} m, cycle {res.cycle:.4f} s, double support "
+        f"{res.double_support_ratio:.3f}, step height {res.step_height:.4f} m\n"
+        f"  binding: {'; '.join(res.active)}\n"
+        f"  slack: " + ", ".join(f"{k} {v:.4g}" for k, v in res.constraints.items())
+        + f"\n  {res.evaluations} plans evaluated; wrote {path} (antislip simulate --config {path})"
+    )
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import run_sweep
+
+    summary = run_sweep(args.grid, args.out, workers=args.workers, scheduler=args.scheduler,
+                        progress=not args.quiet)
+    print(f"{summary['total']} runs: {summary['done_before']} already done, "
+          f"{summary['computed']} computed, {summary['errors']} with errors; "
+          f"rows in {summary['results']}")
+    return 0
+
+
+def cmd_legmass(args: argparse.Namespace) -> int:
+    from .legmass import leg_mass_study
+
+    res = leg_mass_study(args.results, args.out)
+    print(res["conclusion"])
+    print(f"wrote {res['plot']} and {res['table']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="antislip", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
@@ -231,6 +283,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="processes for --robustness")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_cases)
+
+    p = sub.add_parser("fastest", help="fastest slip-free gait of the configured robot")
+    _add_config_args(p)
+    p.add_argument("--out", default="antislip-fastest", metavar="DIR")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_fastest)
+
+    p = sub.add_parser("sweep", help="plan + simulate a parameter grid on Dask")
+    p.add_argument("grid", metavar="GRID.yaml")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--workers", type=int, default=2, help="local cluster workers (default 2)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="use an existing Dask cluster, e.g. tcp://127.0.0.1:8786")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("legmass", help="plot the leg-mass study from a sweep's results")
+    p.add_argument("results", metavar="DIR", help="the sweep's --out directory")
+    p.add_argument("--out", default=None, metavar="DIR", help="default: the results directory")
+    p.set_defaults(func=cmd_legmass)
 
     p = sub.add_parser("demo", help="the main job: plan, simulate and the four-case study")
     _add_config_args(p)

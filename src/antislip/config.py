@@ -34,6 +34,7 @@ __all__ = [
     "GroundConfig",
     "PlannerConfig",
     "SimConfig",
+    "FastestConfig",
     "load_config",
     "config_to_dict",
     "MASS_PRESETS",
@@ -268,6 +269,30 @@ class SimConfig:
 
 
 @dataclass(frozen=True)
+class FastestConfig:
+    """Bounds and limits of ``antislip fastest`` (the fastest slip-free gait).
+
+    Attributes:
+        step_length_min/max: m. double_support_min/max: ratio. step_height_min/max: m.
+        zmp_margin: the planned ZMP stays this far inside the support sole, m.
+        knee_margin_rad: the knee stays at least this bent (not fully straight), rad.
+        joint_velocity_max: joint speed limit, rad/s.
+        max_evaluations: plans the optimiser may evaluate.
+    """
+
+    step_length_min: float = _rule("positive", default=0.25)
+    step_length_max: float = _rule("positive", default=0.6)
+    double_support_min: float = _rule("fraction_open", default=0.05)
+    double_support_max: float = _rule("fraction_open", default=0.3)
+    step_height_min: float = _rule("nonneg", default=0.02)
+    step_height_max: float = _rule("nonneg", default=0.08)
+    zmp_margin: float = _rule("nonneg", default=0.02)
+    knee_margin_rad: float = _rule("nonneg", default=0.15)
+    joint_velocity_max: float = _rule("positive", default=8.0)
+    max_evaluations: int = _rule("positive_int", default=60)
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole resolved configuration (robot, gait, ground, planner, sim)."""
 
@@ -276,6 +301,7 @@ class Config:
     ground: GroundConfig = field(default_factory=GroundConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    fastest: FastestConfig = field(default_factory=FastestConfig)
 
     def with_overrides(self, overrides: dict[str, Any]) -> Config:
         """A copy with dotted-key overrides applied and re-validated."""
