@@ -50,8 +50,9 @@ def bench_drake(plan) -> None:
 
     def run():
         zp = ZmpPlanner()
-        zp.Plan(zmp, np.array([ref[0, 0], ref[0, 1], 0.0, 0.0]), zc, g, np.eye(2),
-                r_drake * np.eye(2))
+        zp.Plan(
+            zmp, np.array([ref[0, 0], ref[0, 1], 0.0, 0.0]), zc, g, np.eye(2), r_drake * np.eye(2)
+        )
         com = zp.get_nominal_com()
         return np.array([com.value(tk).ravel() for tk in t])
 
@@ -61,18 +62,24 @@ def bench_drake(plan) -> None:
     from antislip.preview import preview_track
 
     cfg = plan.config
-    gains = preview_gains(cfg.planner.dt, zc, g, cfg.planner.q_e, cfg.planner.r,
-                          cfg.planner.preview_horizon)
+    gains = preview_gains(
+        cfg.planner.dt, zc, g, cfg.planner.q_e, cfg.planner.r, cfg.planner.preview_horizon
+    )
     ours_cp = statistics.median(_time(lambda: preview_track(gains, ref), 20))
     drake = statistics.median(times)
     print(f"drake ZmpPlanner + 1 ms sampling: median {drake * 1e3:.1f} ms")
-    print(f"ours, preview control only (same reference, x and y): {ours_cp * 1e3:.2f} ms; "
-          f"ratio ours/drake {ours_cp / drake:.3f}")
-    print(f"ours, full plan (swing, compensation, preview, IK) / drake CoM only: "
-          f"{ours / drake:.3f}")
+    print(
+        f"ours, preview control only (same reference, x and y): {ours_cp * 1e3:.2f} ms; "
+        f"ratio ours/drake {ours_cp / drake:.3f}"
+    )
+    print(
+        f"ours, full plan (swing, compensation, preview, IK) / drake CoM only: {ours / drake:.3f}"
+    )
     d = np.abs(com[:, :2] - plan.com[:, :2])
-    print(f"max |CoM_ours - CoM_drake| (Drake R = {r_drake:g}): {d.max() * 1e3:.2f} mm, "
-          f"RMS {np.sqrt(np.mean(d**2)) * 1e3:.2f} mm")
+    print(
+        f"max |CoM_ours - CoM_drake| (Drake R = {r_drake:g}): {d.max() * 1e3:.2f} mm, "
+        f"RMS {np.sqrt(np.mean(d**2)) * 1e3:.2f} mm"
+    )
 
 
 _median_plan_time = float("nan")

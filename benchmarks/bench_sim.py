@@ -30,8 +30,10 @@ def main() -> None:
         sps.append(n / wall)
         rtf.append(n * p.dt / wall)
     print(f"case {args.case}: {res.t.size} steps, fell={res.fell}")
-    print(f"steps per second (median of {args.repeat}, incl. model build and recording): "
-          f"{statistics.median(sps):.0f}")
+    print(
+        f"steps per second (median of {args.repeat}, incl. model build and recording): "
+        f"{statistics.median(sps):.0f}"
+    )
     print(f"real-time factor (median): {statistics.median(rtf):.2f}x")
     print(f"simulator's own figure (last run): {res.metrics.get('realtime_factor'):.2f}x")
 

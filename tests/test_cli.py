@@ -25,8 +25,20 @@ def test_plan_writes_npz_json_and_plots(tmp_path, capsys):
     out = tmp_path / "p"
     assert main(["plan", "--case", "3", "--out", str(out), "--set", "gait.steps=2"]) == 0
     with np.load(out / "plan.npz") as z:
-        for k in ("t", "com", "zmp_ref", "zmp_pend_ref", "zmp_model", "ankle_left", "ankle_right",
-                  "support", "mz_required", "t_fcri", "q", "joint_names"):
+        for k in (
+            "t",
+            "com",
+            "zmp_ref",
+            "zmp_pend_ref",
+            "zmp_model",
+            "ankle_left",
+            "ankle_right",
+            "support",
+            "mz_required",
+            "t_fcri",
+            "q",
+            "joint_names",
+        ):
             assert k in z
     meta = json.loads((out / "plan.json").read_text())
     assert meta["summary"]["case"] == 3 and meta["config"]["gait"]["swing_x"] == "quartic"

@@ -38,7 +38,9 @@ def test_trunk_com_puts_pendulum_at_com_height():
         cfg = load_config(overrides={"robot.mass_distribution": dist})
         r, g = cfg.robot, cfg.robot.geometry
         dx, dz = standing_thigh_com_offset(
-            g.thigh_length, g.shank_length, g.hip_height - g.ankle_height,
+            g.thigh_length,
+            g.shank_length,
+            g.hip_height - g.ankle_height,
             r.segments.thigh_com_fraction,
         )
         tc = r.segments.trunk_com

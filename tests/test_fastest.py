@@ -16,8 +16,9 @@ def test_min_cycle_is_the_shortest_feasible():
     assert q.summary["mz_ratio_max"] <= 1.0
     # one sample shorter breaks the yaw limit
     r = cfg.gait.double_support_ratio
-    shorter = plan(cfg.with_overrides({"gait.swing_x": "quartic",
-                                       "gait.cycle": q_cycle - 0.001 / (1 - r)}))
+    shorter = plan(
+        cfg.with_overrides({"gait.swing_x": "quartic", "gait.cycle": q_cycle - 0.001 / (1 - r)})
+    )
     assert shorter.summary["mz_ratio_max"] > 1.0
     # the quartic baseline needs ~sqrt(6/4) longer swings (NOTES.md)
     assert q_cycle / cycle == pytest.approx(np.sqrt(1.5), rel=0.06)

@@ -5,9 +5,19 @@ import pytest
 
 from antislip.footsteps import DOUBLE, LEFT, RIGHT, build_timeline
 
-KW = dict(step_length=0.44, step_width=0.172, steps=6, cycle=0.528, double_support_ratio=0.1,
-          ankle_height=0.08, dt=0.001, t_stand=1.8, t_start_shift=0.6, t_final_ds=1.0,
-          t_end_stand=1.0)
+KW = dict(
+    step_length=0.44,
+    step_width=0.172,
+    steps=6,
+    cycle=0.528,
+    double_support_ratio=0.1,
+    ankle_height=0.08,
+    dt=0.001,
+    t_stand=1.8,
+    t_start_shift=0.6,
+    t_final_ds=1.0,
+    t_end_stand=1.0,
+)
 
 
 def test_footholds_strides_and_closing_step():

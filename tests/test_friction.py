@@ -24,8 +24,9 @@ def test_polygon_integration_matches_closed_form(a, b):
 
 
 def test_polygon_against_monte_carlo_for_an_off_centre_hexagon():
-    poly = np.array([[-0.1, -0.05], [0.08, -0.06], [0.13, 0.0], [0.09, 0.06], [-0.1, 0.05],
-                     [-0.12, 0.0]])
+    poly = np.array(
+        [[-0.1, -0.05], [0.08, -0.06], [0.13, 0.0], [0.09, 0.06], [-0.1, 0.05], [-0.12, 0.0]]
+    )
     rng = np.random.default_rng(0)
     pts = rng.uniform([-0.13, -0.07], [0.14, 0.07], size=(400_000, 2))
     from matplotlib.path import Path

@@ -11,10 +11,16 @@ A, B = 0.38, 0.38
 
 
 def _random_joints(rng, n):
-    q = np.column_stack([
-        rng.uniform(-0.6, 0.6, n), rng.uniform(-0.4, 0.4, n), rng.uniform(-1.0, 0.8, n),
-        rng.uniform(0.05, 2.2, n), rng.uniform(-0.8, 0.8, n), rng.uniform(-0.4, 0.4, n),
-    ])
+    q = np.column_stack(
+        [
+            rng.uniform(-0.6, 0.6, n),
+            rng.uniform(-0.4, 0.4, n),
+            rng.uniform(-1.0, 0.8, n),
+            rng.uniform(0.05, 2.2, n),
+            rng.uniform(-0.8, 0.8, n),
+            rng.uniform(-0.4, 0.4, n),
+        ]
+    )
     return q
 
 
@@ -23,8 +29,10 @@ def test_ik_of_fk_recovers_the_joints():
     n = 2000
     q = _random_joints(rng, n)
     hip = rng.normal(size=(n, 3))
-    Rp = rot_z(rng.uniform(-1, 1, n)) @ rot_y(rng.uniform(-0.2, 0.2, n)) @ rot_x(
-        rng.uniform(-0.2, 0.2, n)
+    Rp = (
+        rot_z(rng.uniform(-1, 1, n))
+        @ rot_y(rng.uniform(-0.2, 0.2, n))
+        @ rot_x(rng.uniform(-0.2, 0.2, n))
     )
     fk = leg_fk(q, hip, Rp, A, B)
     # IK's branch: hip above the ankle in the foot frame (every walking pose is).
@@ -39,8 +47,9 @@ def test_fk_of_ik_reaches_the_target():
     rng = np.random.default_rng(1)
     n = 500
     hip = np.zeros((n, 3))
-    ankle = np.column_stack([rng.uniform(-0.25, 0.25, n), rng.uniform(-0.1, 0.1, n),
-                             rng.uniform(-0.68, -0.45, n)])
+    ankle = np.column_stack(
+        [rng.uniform(-0.25, 0.25, n), rng.uniform(-0.1, 0.1, n), rng.uniform(-0.68, -0.45, n)]
+    )
     Rf = rot_z(rng.uniform(-0.3, 0.3, n))
     q = leg_ik(hip, np.eye(3), ankle, Rf, A, B)
     fk = leg_fk(q, hip, np.eye(3), A, B)

@@ -28,15 +28,18 @@ def test_angular_velocity_of_a_known_rotation():
 def test_point_mass_robot_reduces_to_the_three_mass_model():
     """With the thigh mass at the hip joint, the shank + foot mass at the ankle and negligible
     inertias, the whole-body ZMP is the three-mass ZMP (up to how accelerations are sampled)."""
-    cfg = load_config(overrides={
-        "gait.steps": 2,
-        "robot.segments.thigh_com_fraction": 0.0, "robot.segments.shank_com_fraction": 1.0,
-        "robot.segments.foot_com": [0.0, 0.0, 0.0],
-        "robot.segments.thigh_inertia": [1e-9, 1e-9, 1e-9],
-        "robot.segments.shank_inertia": [1e-9, 1e-9, 1e-9],
-        "robot.segments.foot_inertia": [1e-9, 1e-9, 1e-9],
-        "robot.segments.trunk_inertia": [1e-9, 1e-9, 1e-9],
-    })
+    cfg = load_config(
+        overrides={
+            "gait.steps": 2,
+            "robot.segments.thigh_com_fraction": 0.0,
+            "robot.segments.shank_com_fraction": 1.0,
+            "robot.segments.foot_com": [0.0, 0.0, 0.0],
+            "robot.segments.thigh_inertia": [1e-9, 1e-9, 1e-9],
+            "robot.segments.shank_inertia": [1e-9, 1e-9, 1e-9],
+            "robot.segments.foot_inertia": [1e-9, 1e-9, 1e-9],
+            "robot.segments.trunk_inertia": [1e-9, 1e-9, 1e-9],
+        }
+    )
     p = plan(cfg, case=1)
     wb = whole_body(p.config, p.pelvis, p.q, p.dt)
 
@@ -68,8 +71,13 @@ def test_distributed_masses_are_misjudged_by_the_three_mass_model():
 
 @pytest.fixture(scope="module")
 def mb_distributed():
-    cfg = load_config(overrides={"robot.mass_distribution": "distributed",
-                                 "planner.model": "multibody", "gait.cycle": 0.7})
+    cfg = load_config(
+        overrides={
+            "robot.mass_distribution": "distributed",
+            "planner.model": "multibody",
+            "gait.cycle": 0.7,
+        }
+    )
     return plan(cfg, case=1)
 
 
@@ -77,8 +85,9 @@ def test_multibody_plan_corrects_zmp_and_yaw(mb_distributed):
     p = mb_distributed
     s = p.summary
     assert max(s["zmp_model_err_max_m"]) <= 0.015  # the issue's target
-    assert np.all(np.abs(p.mz_required[p.single_support]) <= p.t_fcri[p.single_support]
-                  + FRICTION_TOL)
+    assert np.all(
+        np.abs(p.mz_required[p.single_support]) <= p.t_fcri[p.single_support] + FRICTION_TOL
+    )
     rounds = s["multibody_rounds"]
     assert len(rounds) >= 2
     assert max(rounds[0]["zmp_err_max_m"]) > 5 * max(rounds[-1]["zmp_err_max_m"])
@@ -91,7 +100,8 @@ def test_multibody_plan_corrects_zmp_and_yaw(mb_distributed):
 def test_multibody_at_the_paper_cycle_is_infeasible_and_says_so():
     from antislip import InfeasibleGait
 
-    cfg = load_config(overrides={"robot.mass_distribution": "distributed",
-                                 "planner.model": "multibody"})
+    cfg = load_config(
+        overrides={"robot.mass_distribution": "distributed", "planner.model": "multibody"}
+    )
     with pytest.raises(InfeasibleGait, match="swing|T_fcri"):
         plan(cfg, case=1)

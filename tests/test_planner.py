@@ -24,9 +24,18 @@ def test_arrays_have_the_documented_shapes(plans):
     p = plans[1]
     n = p.t.size
     a = p.arrays()
-    for k, shape in [("com", (n, 3)), ("zmp_ref", (n, 2)), ("zmp_pend_ref", (n, 2)),
-                     ("zmp_model", (n, 2)), ("ankle_left", (n, 3)), ("ankle_right", (n, 3)),
-                     ("support", (n,)), ("mz_required", (n,)), ("t_fcri", (n,)), ("q", (n, 12))]:
+    for k, shape in [
+        ("com", (n, 3)),
+        ("zmp_ref", (n, 2)),
+        ("zmp_pend_ref", (n, 2)),
+        ("zmp_model", (n, 2)),
+        ("ankle_left", (n, 3)),
+        ("ankle_right", (n, 3)),
+        ("support", (n,)),
+        ("mz_required", (n,)),
+        ("t_fcri", (n,)),
+        ("q", (n, 12)),
+    ]:
         assert a[k].shape == shape, k
     assert len(a["joint_names"]) == 12
     np.testing.assert_allclose(np.diff(p.t), 0.001)
@@ -84,7 +93,9 @@ def test_joint_angles_reproduce_the_ankles_by_fk(plans):
         hip = p.pelvis + [0.0, sign * g.hip_width / 2, 0.0]
         fk = leg_fk(p.q[:, 6 * leg : 6 * leg + 6], hip, np.eye(3), g.thigh_length, g.shank_length)
         np.testing.assert_allclose(fk["p_world_ankle"], ank, atol=1e-9)
-        np.testing.assert_allclose(fk["R_world_foot"], np.broadcast_to(np.eye(3), fk["R_world_foot"].shape), atol=1e-9)
+        np.testing.assert_allclose(
+            fk["R_world_foot"], np.broadcast_to(np.eye(3), fk["R_world_foot"].shape), atol=1e-9
+        )
 
 
 def test_mz_pend_is_used_and_small(plans):
@@ -123,11 +134,19 @@ def test_unreachable_step_names_time_and_distance():
 def test_property_fastest_friction_plan_keeps_the_limit(step, width, mu, shank, height):
     """For any robot / floor, the friction-constrained plan at its minimum cycle keeps
     |M_z^pend + M_z^swg| ≤ T_fcri at every sample."""
-    cfg = load_config(overrides={
-        "gait.step_length": step, "gait.step_width": width, "ground.mu_design": mu,
-        "ground.mu_static": 0.8, "robot.mass.shank_foot": shank, "gait.step_height": height,
-        "gait.cycle": "min", "gait.steps": 3, "robot.geometry.hip_width": width,
-    })
+    cfg = load_config(
+        overrides={
+            "gait.step_length": step,
+            "gait.step_width": width,
+            "ground.mu_design": mu,
+            "ground.mu_static": 0.8,
+            "robot.mass.shank_foot": shank,
+            "gait.step_height": height,
+            "gait.cycle": "min",
+            "gait.steps": 3,
+            "robot.geometry.hip_width": width,
+        }
+    )
     try:
         p = plan(cfg, case=1)
     except InfeasibleGait:

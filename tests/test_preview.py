@@ -49,8 +49,12 @@ def test_gains_against_an_independent_dare_solution():
 
 def test_vectorised_run_equals_the_loop_of_eq_33(gains):
     t = np.arange(0, 6, DT)
-    p = np.column_stack([np.where(t > 2, 0.1, 0.0) + 0.02 * np.sin(3 * t),
-                         0.08 * np.sign(np.sin(2 * np.pi * t / 1.056)) * (t > 2.5)])
+    p = np.column_stack(
+        [
+            np.where(t > 2, 0.1, 0.0) + 0.02 * np.sin(3 * t),
+            0.08 * np.sign(np.sin(2 * np.pi * t / 1.056)) * (t > 2.5),
+        ]
+    )
     vec = preview_track(gains, p)
     loop = np.stack([preview_track_loop(gains, p[:, i]) for i in range(2)], axis=2)
     np.testing.assert_allclose(vec[:, :3], loop[:, :3], atol=LOOP_TOL)
@@ -72,7 +76,9 @@ def test_textbook_weight_is_far_worse(gains):
     t = np.arange(0, 8, DT)
     ref = np.interp(t, [0, 2, 2.05, 2.5, 2.55, 8], [0, 0, 0.086, 0.086, -0.086, -0.086])
     coarse = preview_gains(DT, ZC, G, 1.0, 1e-6, 1.6)
-    e_fine = np.abs(preview_track(gains, ref)[:, 0] - ZC / G * preview_track(gains, ref)[:, 2] - ref)
+    e_fine = np.abs(
+        preview_track(gains, ref)[:, 0] - ZC / G * preview_track(gains, ref)[:, 2] - ref
+    )
     st = preview_track(coarse, ref)
     e_coarse = np.abs(st[:, 0] - ZC / G * st[:, 2] - ref)
     assert e_coarse.max() > 5 * e_fine.max()

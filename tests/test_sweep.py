@@ -24,8 +24,10 @@ VOLATILE = {"wall_s", "realtime_factor"}  # timing columns differ between runs
 
 def _rows(path):
     with open(path, newline="") as fh:
-        return {r["run_id"]: {k: v for k, v in r.items() if k not in VOLATILE}
-                for r in csv.DictReader(fh)}
+        return {
+            r["run_id"]: {k: v for k, v in r.items() if k not in VOLATILE}
+            for r in csv.DictReader(fh)
+        }
 
 
 def test_grid_expansion_and_validation(tmp_path):
@@ -69,9 +71,21 @@ def test_killed_sweep_resumes_without_recomputing(tmp_path):
     g.write_text(GRID)
     out = tmp_path / "o"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "antislip.cli", "sweep", str(g), "--out", str(out),
-         "--workers", "1", "--quiet"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "antislip.cli",
+            "sweep",
+            str(g),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--quiet",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
     )
     res = out / "results.csv"
     t0 = time.time()

@@ -14,8 +14,14 @@ import numpy as np  # noqa: E402
 from .footsteps import DOUBLE, LEFT  # noqa: E402
 from .io import atomic_write  # noqa: E402
 
-__all__ = ["fig4_snapshots", "fig5_zmp", "fig6_sole_moment", "fig7_yaw", "write_video",
-           "render_available"]
+__all__ = [
+    "fig4_snapshots",
+    "fig5_zmp",
+    "fig6_sole_moment",
+    "fig7_yaw",
+    "write_video",
+    "render_available",
+]
 
 
 def _save(fig, path: Path) -> Path:
@@ -64,13 +70,16 @@ def fig6_sole_moment(runs_mu2: dict[int, Any], path: Path) -> Path:
         mu_s = run.plan.config.ground.mu_static
         ss = s.support != DOUBLE
         band = np.where(ss, s.mz_permissible * mu_s / mu_floor, np.nan)
-        ax.fill_between(s.t, -band, band, color="C2", alpha=0.25,
-                        label=f"permissible (μ_s = {mu_s:g})")
+        ax.fill_between(
+            s.t, -band, band, color="C2", alpha=0.25, label=f"permissible (μ_s = {mu_s:g})"
+        )
         ax.plot(s.t, np.where(ss, s.sole_mz, np.nan), "C3", lw=0.8, label="sole yaw moment")
         ax.plot(s.t, np.where(ss, s.mz_required, np.nan), "k--", lw=0.6, label="planned (Eq. 9)")
         over = np.mean(np.abs(s.sole_mz[ss]) > band[ss]) if ss.any() else float("nan")
-        ax.set_title(f"Case {case}, floor μ = {mu_floor:g}: {100 * over:.1f} % of single support "
-                     "outside the band")
+        ax.set_title(
+            f"Case {case}, floor μ = {mu_floor:g}: {100 * over:.1f} % of single support "
+            "outside the band"
+        )
         ax.set_ylabel("M_z [N·m]")
         ax.set_xlim(2.3, s.t[-1] - 2.0)
     axs[-1, 0].set_xlabel("t [s]")
@@ -109,10 +118,14 @@ def _euler_zyx_to_quat(yaw: float, pitch: float, roll: float) -> np.ndarray:
     cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
     cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
     cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    return np.array([
-        cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
-    ])
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
 
 
 def _frames(run, times: np.ndarray, width: int = 480, height: int = 360) -> list[np.ndarray]:
@@ -180,7 +193,15 @@ def write_video(run, path: Path, fps: int = 30) -> Path | None:
     times = np.arange(1.5, run.sim.t[-1], 1.0 / fps)
     frames = [Image.fromarray(f) for f in _frames(run, times)]
     path = path.with_suffix(".gif")
-    atomic_write(path, lambda p: frames[0].save(
-        p, format="GIF", save_all=True, append_images=frames[1:], duration=int(1000 / fps), loop=0
-    ))
+    atomic_write(
+        path,
+        lambda p: frames[0].save(
+            p,
+            format="GIF",
+            save_all=True,
+            append_images=frames[1:],
+            duration=int(1000 / fps),
+            loop=0,
+        ),
+    )
     return path

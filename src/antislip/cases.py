@@ -44,8 +44,15 @@ ROBUST_MU: tuple[float, ...] = (0.65, 0.75, 0.85)
 PAPER_ORDER = (1, 3, 2, 4)
 
 METRIC_COLUMNS = (
-    "max_abs_yaw_deg", "final_yaw_deg", "max_zmp_error_m", "rms_zmp_error_m", "min_zmp_margin_m",
-    "frac_single_support_mz_over_permissible", "max_foot_yaw_slip_deg", "distance_m", "fell",
+    "max_abs_yaw_deg",
+    "final_yaw_deg",
+    "max_zmp_error_m",
+    "rms_zmp_error_m",
+    "min_zmp_margin_m",
+    "frac_single_support_mz_over_permissible",
+    "max_foot_yaw_slip_deg",
+    "distance_m",
+    "fell",
     "realtime_factor",
 )
 
@@ -61,8 +68,13 @@ class CaseRun:
 
 
 def run_case(
-    cfg: Config, case: int, *, mu: float | None = None, kp: float | None = None,
-    kv: float | None = None, progress: Callable[[float], None] | None = None,
+    cfg: Config,
+    case: int,
+    *,
+    mu: float | None = None,
+    kp: float | None = None,
+    kv: float | None = None,
+    progress: Callable[[float], None] | None = None,
 ) -> CaseRun:
     """Plan and simulate one case."""
     from .sim import simulate
@@ -96,8 +108,11 @@ def _robust_one(args: tuple) -> dict[str, Any]:
 
 
 def robustness(
-    cfg: Config, *, gains: Sequence[tuple[float, float]] = ROBUST_GAINS,
-    mus: Sequence[float] = ROBUST_MU, workers: int = 2,
+    cfg: Config,
+    *,
+    gains: Sequence[tuple[float, float]] = ROBUST_GAINS,
+    mus: Sequence[float] = ROBUST_MU,
+    workers: int = 2,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Every case over the gain x friction grid. Returns the rows and the summary."""
@@ -133,20 +148,26 @@ def summarize_robustness(rows: list[dict[str, Any]]) -> dict[str, Any]:
     for key in sorted({(r["kp"], r["kv"], r["mu"]) for r in rows}):
         rs = {r["case"]: r for r in rows if (r["kp"], r["kv"], r["mu"]) == key}
 
-        def score(c: int) -> float:
+        def score(c: int, rs: dict = rs) -> float:
             r = rs.get(c, {})
-            return float("inf") if r.get("fell") or r.get("max_abs_yaw_deg") is None else float(
-                r["max_abs_yaw_deg"]
+            return (
+                float("inf")
+                if r.get("fell") or r.get("max_abs_yaw_deg") is None
+                else float(r["max_abs_yaw_deg"])
             )
 
         order = sorted(rs, key=score)
-        settings.append({
-            "kp": key[0], "kv": key[1], "mu": key[2],
-            "order_by_max_yaw": order,
-            "paper_order_holds": tuple(order) == PAPER_ORDER,
-            "case1_smallest": bool(order and order[0] == 1),
-            "falls": [c for c in rs if rs[c].get("fell")],
-        })
+        settings.append(
+            {
+                "kp": key[0],
+                "kv": key[1],
+                "mu": key[2],
+                "order_by_max_yaw": order,
+                "paper_order_holds": tuple(order) == PAPER_ORDER,
+                "case1_smallest": bool(order and order[0] == 1),
+                "falls": [c for c in rs if rs[c].get("fell")],
+            }
+        )
     return {
         "per_case": per_case,
         "settings": settings,
@@ -169,9 +190,11 @@ def _fmt(v: Any, digits: int = 3) -> str:
 def cases_markdown(rows: list[dict[str, Any]], robust: dict[str, Any] | None = None) -> str:
     """The case table (ours next to the paper's) and the robustness summary as Markdown."""
     out = _io.StringIO()
-    out.write("| case | swing x | ZMP comp. | max yaw ° (paper) | final yaw ° (paper) | "
-              "ZMP err RMS / max mm | min ZMP margin mm | M_z > permissible (SS) | "
-              "foot slip ° | fell |\n")
+    out.write(
+        "| case | swing x | ZMP comp. | max yaw ° (paper) | final yaw ° (paper) | "
+        "ZMP err RMS / max mm | min ZMP margin mm | M_z > permissible (SS) | "
+        "foot slip ° | fell |\n"
+    )
     out.write("|---|---|---|---|---|---|---|---|---|---|\n")
     for r in rows:
         out.write(
@@ -184,21 +207,32 @@ def cases_markdown(rows: list[dict[str, Any]], robust: dict[str, Any] | None = N
             f"{_fmt(r['max_foot_yaw_slip_deg'], 2)} | {_fmt(bool(r['fell']))} |\n"
         )
     if robust:
-        out.write("\n**Robustness** (servo gains x floor friction, "
-                  f"{robust['n_settings']} settings per case)\n\n")
+        out.write(
+            "\n**Robustness** (servo gains x floor friction, "
+            f"{robust['n_settings']} settings per case)\n\n"
+        )
         out.write("| case | runs | falls | median max \\|yaw\\| ° | worst max \\|yaw\\| ° |\n")
         out.write("|---|---|---|---|---|\n")
         for c, s in robust["per_case"].items():
-            out.write(f"| {c} | {s['runs']} | {s['falls']} | "
-                      f"{_fmt(s['median_max_abs_yaw_deg'], 2)} | "
-                      f"{_fmt(s['worst_max_abs_yaw_deg'], 2)} |\n")
-        out.write(f"\nOrdering 1 < 3 < 2 < 4 holds in {robust['paper_order_holds_in']} of "
-                  f"{robust['n_settings']} settings; Case 1 has the smallest yaw in "
-                  f"{robust['case1_smallest_in']}.\n\n")
-        out.write("| kp | kv | μ | order by max \\|yaw\\| (fallen last) | falls |\n|---|---|---|---|---|\n")
+            out.write(
+                f"| {c} | {s['runs']} | {s['falls']} | "
+                f"{_fmt(s['median_max_abs_yaw_deg'], 2)} | "
+                f"{_fmt(s['worst_max_abs_yaw_deg'], 2)} |\n"
+            )
+        out.write(
+            f"\nOrdering 1 < 3 < 2 < 4 holds in {robust['paper_order_holds_in']} of "
+            f"{robust['n_settings']} settings; Case 1 has the smallest yaw in "
+            f"{robust['case1_smallest_in']}.\n\n"
+        )
+        out.write(
+            "| kp | kv | μ | order by max \\|yaw\\| (fallen last) | falls |\n"
+            "|---|---|---|---|---|\n"
+        )
         for s in robust["settings"]:
-            out.write(f"| {s['kp']:.0f} | {s['kv']:.0f} | {s['mu']:.2f} | "
-                      f"{' < '.join(map(str, s['order_by_max_yaw']))} | {s['falls'] or '—'} |\n")
+            out.write(
+                f"| {s['kp']:.0f} | {s['kv']:.0f} | {s['mu']:.2f} | "
+                f"{' < '.join(map(str, s['order_by_max_yaw']))} | {s['falls'] or '—'} |\n"
+            )
     return out.getvalue()
 
 
@@ -210,8 +244,9 @@ def _pct(v: Any) -> float | None:
     return None if v is None else 100 * float(v)
 
 
-def write_table(out: Path, rows: list[dict[str, Any]], robust: dict | None,
-                robust_rows: list | None) -> None:
+def write_table(
+    out: Path, rows: list[dict[str, Any]], robust: dict | None, robust_rows: list | None
+) -> None:
     """cases.md, cases.csv, cases.json."""
     atomic_write(out / "cases.md", lambda p: p.write_text(cases_markdown(rows, robust)))
     cols = list(rows[0].keys())
@@ -223,13 +258,19 @@ def write_table(out: Path, rows: list[dict[str, Any]], robust: dict | None,
             wr.writerows(rows)
 
     atomic_write(out / "cases.csv", w)
-    write_json(out / "cases.json", {"cases": rows, "robustness": robust,
-                                    "robustness_runs": robust_rows})
+    write_json(
+        out / "cases.json", {"cases": rows, "robustness": robust, "robustness_runs": robust_rows}
+    )
 
 
 def run_cases(
-    cfg: Config, out_dir: str | Path, *, video: bool = False, robust: bool = False,
-    progress: bool = True, workers: int = 2,
+    cfg: Config,
+    out_dir: str | Path,
+    *,
+    video: bool = False,
+    robust: bool = False,
+    progress: bool = True,
+    workers: int = 2,
 ) -> tuple[list[CaseRun], dict[str, Any] | None]:
     """The four-case study into ``out_dir`` (see module docstring)."""
     from tqdm import tqdm
@@ -247,8 +288,12 @@ def run_cases(
     high_mu = {c: run_case(cfg, c, mu=2.0) for c in (1, 3)}
     robust_rows = robust_summary = None
     if robust:
-        bar = tqdm(total=len(ROBUST_GAINS) * len(ROBUST_MU) * 4, desc="robustness",
-                   disable=not progress, leave=False)
+        bar = tqdm(
+            total=len(ROBUST_GAINS) * len(ROBUST_MU) * 4,
+            desc="robustness",
+            disable=not progress,
+            leave=False,
+        )
         robust_rows, robust_summary = robustness(
             cfg, workers=workers, progress=lambda i, n: bar.update(1)
         )

@@ -30,7 +30,10 @@ class _Parser(argparse.ArgumentParser):
 def _add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", metavar="F", help="YAML config file (default: Table 1)")
     p.add_argument(
-        "--set", metavar="KEY=VALUE", action="append", default=[],
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
         help="override one value by dotted key, e.g. gait.step_height=0 (repeatable)",
     )
 
@@ -90,7 +93,8 @@ def _print_plan_summary(plan) -> None:
         f"{s['preview_err_max_m'][1] * 1e3:.2f} mm\n"
         f"  three-mass ZMP vs reference (single support) max x/y: "
         f"{s['zmp_model_err_max_m'][0] * 1e3:.2f} / {s['zmp_model_err_max_m'][1] * 1e3:.2f} mm, "
-        f"RMS {s['zmp_model_err_rms_m'][0] * 1e3:.2f} / {s['zmp_model_err_rms_m'][1] * 1e3:.2f} mm\n"
+        f"RMS {s['zmp_model_err_rms_m'][0] * 1e3:.2f} / "
+        f"{s['zmp_model_err_rms_m'][1] * 1e3:.2f} mm\n"
         f"  peak |M_z| / T_fcri in single support: {s['mz_ratio_max']:.4f}"
     )
 
@@ -117,8 +121,14 @@ def cmd_model(args: argparse.Namespace) -> int:
 def _sim_progress(desc: str, enabled: bool):
     from tqdm import tqdm
 
-    bar = tqdm(total=1000, desc=desc, unit="‰", disable=not enabled, leave=False,
-               bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}")
+    bar = tqdm(
+        total=1000,
+        desc=desc,
+        unit="‰",
+        disable=not enabled,
+        leave=False,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+    )
 
     def cb(frac: float) -> None:
         bar.update(int(frac * 1000) - bar.n)
@@ -159,8 +169,14 @@ def cmd_cases(args: argparse.Namespace) -> int:
     from .cases import cases_markdown, run_cases
 
     cfg = _load(args)
-    runs, robust = run_cases(cfg, args.out, video=args.video, robust=args.robustness,
-                             progress=not args.quiet, workers=args.workers)
+    runs, robust = run_cases(
+        cfg,
+        args.out,
+        video=args.video,
+        robust=args.robustness,
+        progress=not args.quiet,
+        workers=args.workers,
+    )
     print(cases_markdown([r.row for r in runs], robust), end="")
     print(f"wrote {Path(args.out)}/cases.md, cases.csv, cases.json and the figures")
     return 0
@@ -195,27 +211,42 @@ def cmd_fastest(args: argparse.Namespace) -> int:
     cfg = _load(args)
     from tqdm import tqdm
 
-    bar = tqdm(total=cfg.fastest.max_evaluations, desc="fastest", unit="plan", leave=False,
-               disable=args.quiet)
+    bar = tqdm(
+        total=cfg.fastest.max_evaluations,
+        desc="fastest",
+        unit="plan",
+        leave=False,
+        disable=args.quiet,
+    )
     res = fastest_gait(cfg, progress=lambda i, rec: bar.update(1))
     bar.close()
     out = Path(args.out)
     path = res.write_yaml(out / "fastest.yaml")
     from .io import write_json
 
-    write_json(out / "fastest.json", {
-        "speed_kmh": res.speed_kmh, "step_length": res.step_length, "cycle": res.cycle,
-        "double_support_ratio": res.double_support_ratio, "step_height": res.step_height,
-        "slack": res.constraints, "active": res.active, "evaluations": res.evaluations,
-        "optimizer": res.message, "history": res.history,
-    })
+    write_json(
+        out / "fastest.json",
+        {
+            "speed_kmh": res.speed_kmh,
+            "step_length": res.step_length,
+            "cycle": res.cycle,
+            "double_support_ratio": res.double_support_ratio,
+            "step_height": res.step_height,
+            "slack": res.constraints,
+            "active": res.active,
+            "evaluations": res.evaluations,
+            "optimizer": res.message,
+            "history": res.history,
+        },
+    )
     print(
         f"fastest slip-free gait ({cfg.gait.swing_x} swing, {cfg.planner.model} model): "
         f"{res.speed_kmh:.3f} km/h\n"
         f"  step length {res.step_length:.4f} m, cycle {res.cycle:.4f} s, double support "
         f"{res.double_support_ratio:.3f}, step height {res.step_height:.4f} m\n"
         f"  binding: {'; '.join(res.active)}\n"
-        f"  slack: " + ", ".join(f"{k} {v:.4g}" for k, v in res.constraints.items())
+        f"  slack: "
+        + ", ".join(f"{k} {v:.4g}" for k, v in res.constraints.items())
         + f"\n  {res.evaluations} plans evaluated; wrote {path} (antislip simulate --config {path})"
     )
     return 0
@@ -224,11 +255,14 @@ def cmd_fastest(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import run_sweep
 
-    summary = run_sweep(args.grid, args.out, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.quiet)
-    print(f"{summary['total']} runs: {summary['done_before']} already done, "
-          f"{summary['computed']} computed, {summary['errors']} with errors; "
-          f"rows in {summary['results']}")
+    summary = run_sweep(
+        args.grid, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet
+    )
+    print(
+        f"{summary['total']} runs: {summary['done_before']} already done, "
+        f"{summary['computed']} computed, {summary['errors']} with errors; "
+        f"rows in {summary['results']}"
+    )
     return 0
 
 
@@ -278,8 +312,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_args(p)
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--video", action="store_true", help="also render an animated GIF of Case 1")
-    p.add_argument("--robustness", action="store_true",
-                   help="repeat every case over 3 servo gains x 3 floor frictions")
+    p.add_argument(
+        "--robustness",
+        action="store_true",
+        help="repeat every case over 3 servo gains x 3 floor frictions",
+    )
     p.add_argument("--workers", type=int, default=2, help="processes for --robustness")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_cases)
@@ -294,8 +331,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("grid", metavar="GRID.yaml")
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--workers", type=int, default=2, help="local cluster workers (default 2)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="use an existing Dask cluster, e.g. tcp://127.0.0.1:8786")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="use an existing Dask cluster, e.g. tcp://127.0.0.1:8786",
+    )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_sweep)
 

@@ -505,7 +505,9 @@ def _resolve_segments(robot: RobotConfig) -> RobotConfig:
     if vals["trunk_com"] is None:
         # Pendulum (trunk + 2 thighs) mass centre at com_height, right above the pelvis.
         dx, dz = standing_thigh_com_offset(
-            g.thigh_length, g.shank_length, g.hip_height - g.ankle_height,
+            g.thigh_length,
+            g.shank_length,
+            g.hip_height - g.ankle_height,
             vals["thigh_com_fraction"],
         )
         m_t, m_th = robot.mass.trunk, robot.mass.thigh
@@ -523,7 +525,8 @@ def _check_consistency(cfg: Config) -> None:
     reach = g.thigh_length + g.shank_length
     if g.hip_height - g.ankle_height >= reach:
         raise ConfigError(
-            "robot.geometry.hip_height", g.hip_height,
+            "robot.geometry.hip_height",
+            g.hip_height,
             f"must be below ankle_height + thigh + shank = {g.ankle_height + reach:.4g} m "
             "(knees bent in the walking posture)",
         )
@@ -531,13 +534,15 @@ def _check_consistency(cfg: Config) -> None:
         raise ConfigError("robot.geometry.hip_height", g.hip_height, "must exceed ankle_height")
     if cfg.ground.mu_design > cfg.ground.mu_static:
         raise ConfigError(
-            "ground.mu_design", cfg.ground.mu_design,
+            "ground.mu_design",
+            cfg.ground.mu_design,
             f"must be <= ground.mu_static = {cfg.ground.mu_static:g} (a design margin)",
         )
     p = cfg.planner
     if p.t_stand <= p.preview_horizon:
         raise ConfigError(
-            "planner.t_stand", p.t_stand,
+            "planner.t_stand",
+            p.t_stand,
             f"must exceed planner.preview_horizon = {p.preview_horizon:g} s, or the CoM starts "
             "from rest where the optimum would already move",
         )
@@ -549,9 +554,7 @@ def _check_consistency(cfg: Config) -> None:
         raise ConfigError("robot.sole", r.sole, "needs a length and width")
 
 
-def load_config(
-    path: str | Path | None = None, overrides: dict[str, Any] | None = None
-) -> Config:
+def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Config:
     """Load and validate a configuration.
 
     Args:
@@ -603,5 +606,3 @@ def parse_set_option(item: str) -> tuple[str, Any]:
     if isinstance(value, str) and value.strip().lower() in ("nan", "inf", "-inf", "+inf"):
         value = float(value)  # so the rule "must be finite" applies
     return key.strip(), value
-
-

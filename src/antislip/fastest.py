@@ -97,8 +97,11 @@ def gait_constraints(p: GaitPlan) -> dict[str, float]:
     # whole-robot force of the three-mass model (the multibody one when planned with it)
     g = cfg.planner.gravity
     r = cfg.robot
-    force = (r.m_pend * (p.com_acc + [0, 0, g]) + r.m_leg * (p.ankle_acc_left + [0, 0, g])
-             + r.m_leg * (p.ankle_acc_right + [0, 0, g]))
+    force = (
+        r.m_pend * (p.com_acc + [0, 0, g])
+        + r.m_leg * (p.ankle_acc_left + [0, 0, g])
+        + r.m_leg * (p.ankle_acc_right + [0, 0, g])
+    )
     fr = float(np.max(np.hypot(force[:, 0], force[:, 1]) / force[:, 2]))
     qd = np.gradient(p.q, p.dt, axis=0)
     return {
@@ -157,8 +160,14 @@ def fastest_gait(cfg: Config, *, progress=None) -> FastestGait:
         if key in cache:
             return cache[key]
         S, rds, h, alpha = lo + u * (hi - lo)
-        c = cfg.with_overrides({"gait.step_length": float(S), "gait.double_support_ratio": float(rds),
-                                "gait.step_height": float(h), "gait.cycle": 0.6})
+        c = cfg.with_overrides(
+            {
+                "gait.step_length": float(S),
+                "gait.double_support_ratio": float(rds),
+                "gait.step_height": float(h),
+                "gait.cycle": 0.6,
+            }
+        )
         try:
             cycle, p = min_cycle(c)
             if alpha > 1e-6:
@@ -174,50 +183,87 @@ def fastest_gait(cfg: Config, *, progress=None) -> FastestGait:
         except AntislipError:
             cycle, speed = float("nan"), 0.0
             cons = {k: -1.0 for k in CONSTRAINTS}
-        rec = {"step_length": float(S), "double_support_ratio": float(rds), "step_height": float(h),
-               "cycle_stretch": float(alpha), "cycle": cycle, "speed_kmh": speed,
-               **{f"slack_{k}": v for k, v in cons.items()}}
+        rec = {
+            "step_length": float(S),
+            "double_support_ratio": float(rds),
+            "step_height": float(h),
+            "cycle_stretch": float(alpha),
+            "cycle": cycle,
+            "speed_kmh": speed,
+            **{f"slack_{k}": v for k, v in cons.items()},
+        }
         cache[key] = rec
         history.append(rec)
         if progress:
             progress(len(history), rec)
         return rec
 
-    scale = {"zmp_margin": 0.01, "translational_friction": 0.05, "knee_margin": 0.05,
-             "joint_velocity": 1.0}
-    cons = [{"type": "ineq", "fun": (lambda u, k=k: evaluate(u)[f"slack_{k}"] / scale[k])}
-            for k in CONSTRAINTS]
+    scale = {
+        "zmp_margin": 0.01,
+        "translational_friction": 0.05,
+        "knee_margin": 0.05,
+        "joint_velocity": 1.0,
+    }
+    cons = [
+        {"type": "ineq", "fun": (lambda u, k=k: evaluate(u)[f"slack_{k}"] / scale[k])}
+        for k in CONSTRAINTS
+    ]
     x0 = np.array([0.4, 0.2, 0.3, 0.0])
-    res = minimize(lambda u: -evaluate(u)["speed_kmh"], x0, method="COBYQA",
-                   bounds=[(0.0, 1.0)] * 4, constraints=cons,
-                   options={"maxfev": f.max_evaluations, "initial_tr_radius": 0.25,
-                            "final_tr_radius": 1e-3})
-    feasible = [h for h in history
-                if all(h[f"slack_{k}"] >= -1e-9 for k in CONSTRAINTS) and h["speed_kmh"] > 0]
+    res = minimize(
+        lambda u: -evaluate(u)["speed_kmh"],
+        x0,
+        method="COBYQA",
+        bounds=[(0.0, 1.0)] * 4,
+        constraints=cons,
+        options={"maxfev": f.max_evaluations, "initial_tr_radius": 0.25, "final_tr_radius": 1e-3},
+    )
+    feasible = [
+        h
+        for h in history
+        if all(h[f"slack_{k}"] >= -1e-9 for k in CONSTRAINTS) and h["speed_kmh"] > 0
+    ]
     if not feasible:
-        raise InfeasibleGait("fastest gait: no evaluated gait meets every constraint", 0, 0, "",
-                             "widen the fastest.* bounds")
+        raise InfeasibleGait(
+            "fastest gait: no evaluated gait meets every constraint",
+            0,
+            0,
+            "",
+            "widen the fastest.* bounds",
+        )
     best = max(feasible, key=lambda h: h["speed_kmh"])
     slack = {k: best[f"slack_{k}"] for k in CONSTRAINTS}
     active = [k for k in CONSTRAINTS if slack[k] / scale[k] < 0.05]
-    for name, v, a, b in (("step_length", best["step_length"], lo[0], hi[0]),
-                          ("double_support_ratio", best["double_support_ratio"], lo[1], hi[1]),
-                          ("step_height", best["step_height"], lo[2], hi[2])):
+    for name, v, a, b in (
+        ("step_length", best["step_length"], lo[0], hi[0]),
+        ("double_support_ratio", best["double_support_ratio"], lo[1], hi[1]),
+        ("step_height", best["step_height"], lo[2], hi[2]),
+    ):
         if abs(v - a) < 1e-3 * (b - a):
             active.append(f"{name} at its lower bound")
         elif abs(v - b) < 1e-3 * (b - a):
             active.append(f"{name} at its upper bound")
     if best["cycle_stretch"] < 1e-3 * ALPHA_MAX:
         active.insert(0, "yaw friction (the cycle is the slip-free minimum)")
-    out_cfg = cfg.with_overrides({
-        "gait.step_length": best["step_length"], "gait.cycle": best["cycle"],
-        "gait.double_support_ratio": best["double_support_ratio"],
-        "gait.step_height": best["step_height"],
-    })
+    out_cfg = cfg.with_overrides(
+        {
+            "gait.step_length": best["step_length"],
+            "gait.cycle": best["cycle"],
+            "gait.double_support_ratio": best["double_support_ratio"],
+            "gait.step_height": best["step_height"],
+        }
+    )
     return FastestGait(
-        speed_kmh=best["speed_kmh"], step_length=best["step_length"], cycle=best["cycle"],
+        speed_kmh=best["speed_kmh"],
+        step_length=best["step_length"],
+        cycle=best["cycle"],
         cycle_stretch=best["cycle_stretch"],
-        double_support_ratio=best["double_support_ratio"], step_height=best["step_height"],
-        constraints=slack, active=active, config=out_cfg, evaluations=len(history),
-        success=bool(res.success), message=str(res.message), history=history,
+        double_support_ratio=best["double_support_ratio"],
+        step_height=best["step_height"],
+        constraints=slack,
+        active=active,
+        config=out_cfg,
+        evaluations=len(history),
+        success=bool(res.success),
+        message=str(res.message),
+        history=history,
     )

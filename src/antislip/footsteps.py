@@ -145,6 +145,12 @@ def build_timeline(
             if sw.leg == leg:
                 ankles[leg, sw.k0 + sw.n :] = sw.p_to
     return Timeline(
-        t=t, dt=dt, support=support, swings=tuple(swings), p_world_ankle_static=ankles,
-        zmp_knots=np.array(knots), t_ss=n_ss * dt, t_ds=n_ds * dt,
+        t=t,
+        dt=dt,
+        support=support,
+        swings=tuple(swings),
+        p_world_ankle_static=ankles,
+        zmp_knots=np.array(knots),
+        t_ss=n_ss * dt,
+        t_ds=n_ds * dt,
     )

@@ -34,9 +34,7 @@ def mean_radius_rectangle(length: float, width: float) -> float:
     )
 
 
-def mean_radius_polygon(
-    vertices: np.ndarray, centre: tuple[float, float] = (0.0, 0.0)
-) -> float:
+def mean_radius_polygon(vertices: np.ndarray, centre: tuple[float, float] = (0.0, 0.0)) -> float:
     """Mean distance from ``centre`` of the points of a polygon, m, by numerical integration.
 
     ∫ r dA is split into the triangles (centre, v_i, v_i+1). In polar coordinates about the centre
@@ -58,7 +56,11 @@ def mean_radius_polygon(
     for vi, ei, ci in zip(v, e, cross):
         val, _ = integrate.quad(
             lambda s, vi=vi, ei=ei: float(np.hypot(vi[0] + s * ei[0], vi[1] + s * ei[1])),
-            0.0, 1.0, epsabs=1e-13, epsrel=1e-12, limit=200,
+            0.0,
+            1.0,
+            epsabs=1e-13,
+            epsrel=1e-12,
+            limit=200,
         )
         total += ci * val / 3.0
     return total / area

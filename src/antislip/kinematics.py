@@ -187,8 +187,12 @@ def standing_thigh_com_offset(
     """Thigh mass centre relative to the hip joint in the walking posture (ankle right below
     the hip, knee bent), (x forward, z up), m."""
     q = leg_ik(
-        np.array([[0.0, 0.0, hip_above_ankle]]), np.eye(3), np.zeros((1, 3)), np.eye(3),
-        thigh_length, shank_length,
+        np.array([[0.0, 0.0, hip_above_ankle]]),
+        np.eye(3),
+        np.zeros((1, 3)),
+        np.eye(3),
+        thigh_length,
+        shank_length,
     )
     fk = leg_fk(q, np.array([[0.0, 0.0, hip_above_ankle]]), np.eye(3), thigh_length, shank_length)
     d = fk["p_world_knee"][0] - np.array([0.0, 0.0, hip_above_ankle])

@@ -45,12 +45,14 @@ def leg_mass_study(results_dir: str | Path, out_dir: str | Path | None = None) -
         rows = list(csv.DictReader(fh))
     need = {"robot.mass.trunk", "robot.mass.thigh", "robot.mass.shank_foot", "gait.swing_x"}
     if not rows or not need <= set(rows[0]):
-        raise ConfigError("results", str(res), "is not a leg-mass sweep (needs " +
-                          ", ".join(sorted(need)) + ")")
+        raise ConfigError(
+            "results", str(res), "is not a leg-mass sweep (needs " + ", ".join(sorted(need)) + ")"
+        )
     table: dict[float, dict[str, Any]] = {}
     for r in rows:
-        m_t, m_th, m_s = (float(r[k]) for k in ("robot.mass.trunk", "robot.mass.thigh",
-                                                 "robot.mass.shank_foot"))
+        m_t, m_th, m_s = (
+            float(r[k]) for k in ("robot.mass.trunk", "robot.mass.thigh", "robot.mass.shank_foot")
+        )
         share = round((m_th + m_s) / (m_t + 2 * (m_th + m_s)), 4)
         e = table.setdefault(share, {"share": share})
         sw = r["gait.swing_x"]
@@ -72,10 +74,16 @@ def leg_mass_study(results_dir: str | Path, out_dir: str | Path | None = None) -
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4))
     for sw, c in (("friction", "C0"), ("quartic", "C3")):
-        axs[0].plot(shares, [e.get(f"{sw}_speed_kmh") for e in data], "o-", color=c,
-                    label=f"{sw} swing")
-        axs[1].plot(shares, [e.get(f"{sw}_common_max_yaw_deg") for e in data], "o-", color=c,
-                    label=f"{sw} swing")
+        axs[0].plot(
+            shares, [e.get(f"{sw}_speed_kmh") for e in data], "o-", color=c, label=f"{sw} swing"
+        )
+        axs[1].plot(
+            shares,
+            [e.get(f"{sw}_common_max_yaw_deg") for e in data],
+            "o-",
+            color=c,
+            label=f"{sw} swing",
+        )
     for ax in axs:
         ax.axvline(SIXTH, color="k", ls=":", lw=1, label="1/6")
         ax.set_xlabel("leg mass / total mass")
@@ -96,8 +104,9 @@ def leg_mass_study(results_dir: str | Path, out_dir: str | Path | None = None) -
     adv_h = min((e["advantage"] for e in heavy), default=None)
     binds_h = all(e["yaw_binds_friction"] for e in heavy) if heavy else None
     binds_l = any(e["yaw_binds_friction"] for e in light) if light else None
-    holds = bool(adv_h is not None and adv_l is not None and adv_h > 0.05 and adv_l < 0.05
-                 and binds_h)
+    holds = bool(
+        adv_h is not None and adv_l is not None and adv_h > 0.05 and adv_l < 0.05 and binds_h
+    )
     conclusion = (
         f"Friction planner's speed advantage over the quartic baseline: "
         f"{'—' if adv_l is None else f'{100 * adv_l:.0f} %'} at most below 1/6, "
@@ -105,7 +114,13 @@ def leg_mass_study(results_dir: str | Path, out_dir: str | Path | None = None) -
         f"yaw friction binds the friction planner above 1/6: {binds_h}, below 1/6: {binds_l}. "
         f"The paper's 1/6 claim {'holds' if holds else 'does not hold'} in this model."
     )
-    table_path = write_json(out / "leg_mass.json", {"rows": data, "conclusion": conclusion,
-                                                    "claim_holds": holds})
-    return {"rows": data, "conclusion": conclusion, "claim_holds": holds, "plot": plot,
-            "table": table_path}
+    table_path = write_json(
+        out / "leg_mass.json", {"rows": data, "conclusion": conclusion, "claim_holds": holds}
+    )
+    return {
+        "rows": data,
+        "conclusion": conclusion,
+        "claim_holds": holds,
+        "plot": plot,
+        "table": table_path,
+    }

@@ -62,9 +62,7 @@ def lipm_periodic_y(
     y(0) = y(T) = L_y/2 relative to the support ankle at y = 0.
     """
     t = np.asarray(t, dtype=float)
-    y = (width / 2) * (
-        np.sinh(t / Tc) * (1 - np.cosh(T / Tc)) / np.sinh(T / Tc) + np.cosh(t / Tc)
-    )
+    y = (width / 2) * (np.sinh(t / Tc) * (1 - np.cosh(T / Tc)) / np.sinh(T / Tc) + np.cosh(t / Tc))
     return y, y / Tc**2
 
 

@@ -13,7 +13,8 @@ The moment the floor must supply about a point P (cf. Eq. 2, plus the links' rot
 with I_i the world-frame inertia about the mass centre c_i. The ZMP is the floor point where
 M_x = M_y = 0:
 
-    p_x = [Σ (x_i F_iz − z_i F_ix) − Σ ḣ_iy] / Σ F_iz,   p_y = [Σ (y_i F_iz − z_i F_iy) + Σ ḣ_ix] / Σ F_iz,
+    p_x = [Σ (x_i F_iz − z_i F_ix) − Σ ḣ_iy] / Σ F_iz,
+    p_y = [Σ (y_i F_iz − z_i F_iy) + Σ ḣ_ix] / Σ F_iz,
 
 F_i = m_i (c̈_i + g e_z). The yaw moment on the support foot is M_z about its ankle (Eq. 9's
 multibody counterpart: M_z of the static support foot is zero, the support shank's is kept).
@@ -50,14 +51,21 @@ def robot_links(cfg: Config) -> dict[str, Link]:
     m_shank = r.mass.shank_foot - m_foot
     links = {"trunk": Link("trunk", r.mass.trunk, np.array(s.trunk_com), np.array(s.trunk_inertia))}
     for side in ("left", "right"):
-        links[f"{side}_thigh"] = Link(f"{side}_thigh", r.mass.thigh,
-                                      np.array([0.0, 0.0, -s.thigh_com_fraction * g.thigh_length]),
-                                      np.array(s.thigh_inertia))
-        links[f"{side}_shank"] = Link(f"{side}_shank", m_shank,
-                                      np.array([0.0, 0.0, -s.shank_com_fraction * g.shank_length]),
-                                      np.array(s.shank_inertia))
-        links[f"{side}_foot"] = Link(f"{side}_foot", m_foot, np.array(s.foot_com),
-                                     np.array(s.foot_inertia))
+        links[f"{side}_thigh"] = Link(
+            f"{side}_thigh",
+            r.mass.thigh,
+            np.array([0.0, 0.0, -s.thigh_com_fraction * g.thigh_length]),
+            np.array(s.thigh_inertia),
+        )
+        links[f"{side}_shank"] = Link(
+            f"{side}_shank",
+            m_shank,
+            np.array([0.0, 0.0, -s.shank_com_fraction * g.shank_length]),
+            np.array(s.shank_inertia),
+        )
+        links[f"{side}_foot"] = Link(
+            f"{side}_foot", m_foot, np.array(s.foot_com), np.array(s.foot_inertia)
+        )
     return links
 
 
@@ -107,8 +115,9 @@ def _angular_velocity(R: np.ndarray, dt: float) -> np.ndarray:
     dR = np.zeros_like(R)
     dR[1:-1] = (R[2:] - R[:-2]) / (2.0 * dt)
     W = dR @ np.swapaxes(R, 1, 2)
-    return 0.5 * np.stack([W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0],
-                           W[:, 1, 0] - W[:, 0, 1]], axis=1)
+    return 0.5 * np.stack(
+        [W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0], W[:, 1, 0] - W[:, 0, 1]], axis=1
+    )
 
 
 def _spin_rate(m: LinkMotion, dt: float) -> np.ndarray:
@@ -116,6 +125,7 @@ def _spin_rate(m: LinkMotion, dt: float) -> np.ndarray:
     w = _angular_velocity(m.R, dt)
     wd = np.zeros_like(w)
     wd[1:-1] = (w[2:] - w[:-2]) / (2.0 * dt)
+
     # I_world v = R diag(I) Rᵀ v
     def iw(v: np.ndarray) -> np.ndarray:
         local = np.einsum("nji,nj->ni", m.R, v) * m.link.inertia
@@ -167,5 +177,6 @@ def whole_body(cfg: Config, pelvis: np.ndarray, q: np.ndarray, dt: float) -> Who
         F += f
         M0 += mo
     zmp = np.column_stack([-M0[:, 1] / F[:, 2], M0[:, 0] / F[:, 2]])
-    return WholeBody(zmp=zmp, force=F, moment_origin=M0, links=motions, link_force=lf,
-                     link_moment_origin=lm)
+    return WholeBody(
+        zmp=zmp, force=F, moment_origin=M0, links=motions, link_force=lf, link_moment_origin=lm
+    )

@@ -123,8 +123,11 @@ class GaitPlan:
             write_npz(out / "plan.npz", self.arrays()),
             write_json(
                 out / "plan.json",
-                {"config": config_to_dict(self.config), "limits": self.limits.as_dict(),
-                 "summary": self.summary},
+                {
+                    "config": config_to_dict(self.config),
+                    "limits": self.limits.as_dict(),
+                    "summary": self.summary,
+                },
             ),
         ]
         if plots:
@@ -136,9 +139,26 @@ class GaitPlan:
     def arrays(self) -> dict[str, np.ndarray]:
         """The time series as a dict of arrays (what ``plan.npz`` holds)."""
         names = [
-            "t", "com", "com_vel", "com_acc", "zmp_ref", "zmp_pend_ref", "zmp_pend", "zmp_model",
-            "ankle_left", "ankle_right", "ankle_acc_left", "ankle_acc_right", "pelvis", "support",
-            "mz_required", "mz_pend", "t_fcri", "q", "zmp_three_mass", "mz_three_mass",
+            "t",
+            "com",
+            "com_vel",
+            "com_acc",
+            "zmp_ref",
+            "zmp_pend_ref",
+            "zmp_pend",
+            "zmp_model",
+            "ankle_left",
+            "ankle_right",
+            "ankle_acc_left",
+            "ankle_acc_right",
+            "pelvis",
+            "support",
+            "mz_required",
+            "mz_pend",
+            "t_fcri",
+            "q",
+            "zmp_three_mass",
+            "mz_three_mass",
         ]
         out = {k: getattr(self, k) for k in names}
         out["joint_names"] = np.array(self.joint_names)
@@ -158,7 +178,10 @@ def _resolve_cycle(cfg: Config, lim: GaitLimits) -> float:
         n_ss = int(round(cycle * (1 - r) / dt))
         if n_ss * dt < lim.t_swing_min_s:
             raise InfeasibleGait(
-                "yaw friction (Eqs. 20-24): step cycle", cycle, lim.step_cycle_min_s, "s",
+                "yaw friction (Eqs. 20-24): step cycle",
+                cycle,
+                lim.step_cycle_min_s,
+                "s",
                 f"the minimum slip-free cycle is {lim.step_cycle_min_s:.4f} s "
                 f"(single support {lim.t_swing_min_s:.4f} s) at "
                 f"{lim.speed_max_kmh:.3f} km/h; use gait.cycle >= that or gait.cycle = min",
@@ -179,8 +202,13 @@ def _lift_tables(cfg: Config, tl: Timeline, rbar: float) -> dict[int, tuple]:
 
 
 def _swing_tracks(
-    cfg: Config, tl: Timeline, mz_pend_swings: list[np.ndarray], tf_rest: float,
-    lifts: dict[int, tuple], margin_nm: float, scale: list[float] | None = None,
+    cfg: Config,
+    tl: Timeline,
+    mz_pend_swings: list[np.ndarray],
+    tf_rest: float,
+    lifts: dict[int, tuple],
+    margin_nm: float,
+    scale: list[float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
     """Ankle positions and accelerations (2, N, 3) with every swing filled in; T_fcri (N,).
 
@@ -202,13 +230,19 @@ def _swing_tracks(
         for n, idx in by_n.items():
             tf = lifts[n][2][:-1] - margin_nm
             bounds = [
-                tuple(scale[i] * b for b in acceleration_bounds(
-                    tf, mz_pend_swings[i][:-1], r.m_leg, tl.swings[i].dy))
+                tuple(
+                    scale[i] * b
+                    for b in acceleration_bounds(
+                        tf, mz_pend_swings[i][:-1], r.m_leg, tl.swings[i].dy
+                    )
+                )
                 for i in idx
             ]
             res = bang_coast_bang_batch(
-                np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds]),
-                np.array([tl.swings[i].distance for i in idx]), dt,
+                np.array([b[0] for b in bounds]),
+                np.array([b[1] for b in bounds]),
+                np.array([tl.swings[i].distance for i in idx]),
+                dt,
             )
             profiles.update(zip(idx, res))
     info = []
@@ -240,8 +274,16 @@ def _rms(x: np.ndarray) -> float:
 
 
 def _three_mass_stage(
-    cfg: Config, tl: Timeline, zmp_ref: np.ndarray, gains, lifts: dict, tf_rest: float, *,
-    margin: float, scale: list[float] | None = None, offset: np.ndarray | None = None,
+    cfg: Config,
+    tl: Timeline,
+    zmp_ref: np.ndarray,
+    gains,
+    lifts: dict,
+    tf_rest: float,
+    *,
+    margin: float,
+    scale: list[float] | None = None,
+    offset: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """Swing ↔ M_z^pend fixed point of Eq. 24 → compensated reference → preview control.
 
@@ -276,15 +318,28 @@ def _three_mass_stage(
         mz_sw = new
     if friction and change >= pl.mpend_tol:
         raise InfeasibleGait(
-            "yaw friction (Eq. 24): M_z^pend fixed point did not converge", change,
-            pl.mpend_tol, "N*m", f"after {iterations} rounds; raise planner.mpend_iterations",
+            "yaw friction (Eq. 24): M_z^pend fixed point did not converge",
+            change,
+            pl.mpend_tol,
+            "N*m",
+            f"after {iterations} rounds; raise planner.mpend_iterations",
         )
     n = tl.t.size
     com = np.column_stack([st[:, 0, 0], st[:, 0, 1], np.full(n, r.com_height)])
     com_acc = np.column_stack([st[:, 2, 0], st[:, 2, 1], np.zeros(n)])
-    return {"pos": pos, "acc": acc, "tf_all": tf_all, "info": info, "st": st,
-            "pend_ref": pend_ref, "zmp_pend": zmp_pend, "iterations": iterations,
-            "change": change, "com": com, "com_acc": com_acc}
+    return {
+        "pos": pos,
+        "acc": acc,
+        "tf_all": tf_all,
+        "info": info,
+        "st": st,
+        "pend_ref": pend_ref,
+        "zmp_pend": zmp_pend,
+        "iterations": iterations,
+        "change": change,
+        "com": com,
+        "com_acc": com_acc,
+    }
 
 
 def _hip_and_joints(
@@ -297,8 +352,14 @@ def _hip_and_joints(
     for leg, (sign, name) in enumerate(((1.0, "left"), (-1.0, "right"))):
         hip = pelvis + np.array([0.0, sign * geo.hip_width / 2, 0.0])
         q[:, 6 * leg : 6 * leg + 6] = leg_ik(
-            hip, np.eye(3), pos[leg], np.eye(3), geo.thigh_length, geo.shank_length,
-            t_s=tl.t, leg=name,
+            hip,
+            np.eye(3),
+            pos[leg],
+            np.eye(3),
+            geo.thigh_length,
+            geo.shank_length,
+            t_s=tl.t,
+            leg=name,
         )
     return pelvis, q
 
@@ -345,14 +406,20 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q)
         e_max = float(np.max(np.abs(err[ss])))
         mz_mb = wb.moment_about(_support_point(tl, stage["pos"]))[:, 2]
         tf = stage["tf_all"]
-        per_swing = [float(np.max(np.abs(mz_mb[sw.k0 : sw.k0 + sw.n]) / tf[sw.k0 : sw.k0 + sw.n]))
-                     for sw in tl.swings]
+        per_swing = [
+            float(np.max(np.abs(mz_mb[sw.k0 : sw.k0 + sw.n]) / tf[sw.k0 : sw.k0 + sw.n]))
+            for sw in tl.swings
+        ]
         ratio = float(np.max(np.abs(mz_mb[ss]) / tf[ss]))
-        rounds.append({
-            "round": rnd, "zmp_err_max_m": np.max(np.abs(err[ss]), axis=0).tolist(),
-            "zmp_err_rms_m": np.sqrt(np.mean(err[ss] ** 2, axis=0)).tolist(),
-            "mz_ratio_max": ratio, "swing_bound_scale": list(scale),
-        })
+        rounds.append(
+            {
+                "round": rnd,
+                "zmp_err_max_m": np.max(np.abs(err[ss]), axis=0).tolist(),
+                "zmp_err_rms_m": np.sqrt(np.mean(err[ss] ** 2, axis=0)).tolist(),
+                "mz_ratio_max": ratio,
+                "swing_bound_scale": list(scale),
+            }
+        )
         ok_yaw = (not friction) or ratio <= 1.0
         if ok_yaw and (best is None or e_max < best[0]):
             best = (e_max, stage, pelvis, q, wb)
@@ -365,15 +432,21 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q)
             break
         offset = offset - err
         if friction:
-            scale = [s * min(1.0, (1.0 - 2e-3) / r) if r > 1.0 - 2e-3 else s
-                     for s, r in zip(scale, per_swing)]
-        stage = _three_mass_stage(cfg, tl, zmp_ref, gains, lifts, tf_rest, margin=margin,
-                                  scale=scale, offset=offset)
+            scale = [
+                s * min(1.0, (1.0 - 2e-3) / r) if r > 1.0 - 2e-3 else s
+                for s, r in zip(scale, per_swing)
+            ]
+        stage = _three_mass_stage(
+            cfg, tl, zmp_ref, gains, lifts, tf_rest, margin=margin, scale=scale, offset=offset
+        )
         pelvis, q = _hip_and_joints(cfg, tl, stage["com"], stage["pos"])
     if best is None:
         raise InfeasibleGait(
-            "yaw friction, multibody model: |M_z| exceeds T_fcri", rounds[-1]["mz_ratio_max"],
-            1.0, "x T_fcri", f"after {len(rounds)} rounds; lengthen gait.cycle",
+            "yaw friction, multibody model: |M_z| exceeds T_fcri",
+            rounds[-1]["mz_ratio_max"],
+            1.0,
+            "x T_fcri",
+            f"after {len(rounds)} rounds; lengthen gait.cycle",
         )
     _, stage, pelvis, q, wb = best
     return stage, pelvis, q, wb, rounds
@@ -403,8 +476,13 @@ def multibody_min_cycle(cfg: Config) -> tuple[float, GaitPlan | None]:
     while best is None:
         lo, hi = hi, int(math.ceil(hi * 1.1))
         if hi * dt > 10.0:
-            raise InfeasibleGait("yaw friction, multibody model", hi * dt, 10.0, "s",
-                                 "no single-support time up to 10 s keeps the limit")
+            raise InfeasibleGait(
+                "yaw friction, multibody model",
+                hi * dt,
+                10.0,
+                "s",
+                "no single-support time up to 10 s keeps the limit",
+            )
         best = attempt(hi)
     while hi - lo > 1:
         mid = (lo + hi) // 2
@@ -436,8 +514,11 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
         UnreachablePose: an ankle leaves the leg's reach.
     """
     cfg = config_for_case(config, case)
-    if (cfg.gait.cycle == "min" and cfg.planner.model == "multibody"
-            and cfg.gait.swing_x == "friction"):
+    if (
+        cfg.gait.cycle == "min"
+        and cfg.planner.model == "multibody"
+        and cfg.gait.swing_x == "friction"
+    ):
         cycle, best = multibody_min_cycle(cfg)
         return best if best is not None else plan(cfg.with_overrides({"gait.cycle": cycle}))
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
@@ -448,10 +529,17 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
     if gait.cycle == "min":
         cfg = cfg.with_overrides({"gait.cycle": cycle})
     tl = build_timeline(
-        step_length=gait.step_length, step_width=gait.step_width, steps=gait.steps, cycle=cycle,
-        double_support_ratio=gait.double_support_ratio, ankle_height=r.geometry.ankle_height,
-        dt=pl.dt, t_stand=pl.t_stand, t_start_shift=pl.t_start_shift,
-        t_final_ds=pl.t_final_ds, t_end_stand=pl.t_end_stand,
+        step_length=gait.step_length,
+        step_width=gait.step_width,
+        steps=gait.steps,
+        cycle=cycle,
+        double_support_ratio=gait.double_support_ratio,
+        ankle_height=r.geometry.ankle_height,
+        dt=pl.dt,
+        t_stand=pl.t_stand,
+        t_start_shift=pl.t_start_shift,
+        t_final_ds=pl.t_final_ds,
+        t_end_stand=pl.t_end_stand,
         closing_step=gait.closing_step,
     )
     n_all = tl.t.size
@@ -461,8 +549,9 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
     tf_rest = float(t_fcri_fn(cfg.ground.mu_design, r.m_pend, r.m_leg, r.m_leg, 0.0, rbar, g))
     friction = gait.swing_x == "friction"
     ss = tl.support != DOUBLE
-    stage = _three_mass_stage(cfg, tl, zmp_ref, gains, lifts, tf_rest,
-                              margin=pl.mpend_tol if friction else 0.0)
+    stage = _three_mass_stage(
+        cfg, tl, zmp_ref, gains, lifts, tf_rest, margin=pl.mpend_tol if friction else 0.0
+    )
     pelvis, q = _hip_and_joints(cfg, tl, stage["com"], stage["pos"])
     mb_rounds: list[dict[str, Any]] = []
     wb = None
@@ -519,17 +608,37 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
         "preview_gains_dare_residual": gains.dare_residual,
         "model": pl.model,
         "multibody_rounds": mb_rounds,
-        "zmp_three_mass_err_max_m": [float(np.max(np.abs((zmp_3m - zmp_ref)[ss][:, i])))
-                                     for i in (0, 1)],
+        "zmp_three_mass_err_max_m": [
+            float(np.max(np.abs((zmp_3m - zmp_ref)[ss][:, i]))) for i in (0, 1)
+        ],
         "mz_three_mass_ratio_max": float(np.max(np.abs(mz_3m[ss]) / tf_all[ss])),
         "swings": swing_info,
     }
     return GaitPlan(
-        t=tl.t, com=com, com_vel=com_vel, com_acc=com_acc, zmp_ref=zmp_ref,
-        zmp_pend_ref=pend_ref, zmp_pend=zmp_pend, zmp_model=zmp_model,
-        ankle_left=pos[0], ankle_right=pos[1], ankle_acc_left=acc[0], ankle_acc_right=acc[1],
-        pelvis=pelvis, support=tl.support, mz_required=mz_required, mz_pend=mz_pend_all,
-        t_fcri=tf_all, q=q, joint_names=JOINT_NAMES, case=case, config=cfg, timeline=tl,
-        limits=lim, summary=summary, zmp_three_mass=zmp_3m, mz_three_mass=mz_3m,
+        t=tl.t,
+        com=com,
+        com_vel=com_vel,
+        com_acc=com_acc,
+        zmp_ref=zmp_ref,
+        zmp_pend_ref=pend_ref,
+        zmp_pend=zmp_pend,
+        zmp_model=zmp_model,
+        ankle_left=pos[0],
+        ankle_right=pos[1],
+        ankle_acc_left=acc[0],
+        ankle_acc_right=acc[1],
+        pelvis=pelvis,
+        support=tl.support,
+        mz_required=mz_required,
+        mz_pend=mz_pend_all,
+        t_fcri=tf_all,
+        q=q,
+        joint_names=JOINT_NAMES,
+        case=case,
+        config=cfg,
+        timeline=tl,
+        limits=lim,
+        summary=summary,
+        zmp_three_mass=zmp_3m,
+        mz_three_mass=mz_3m,
     )
-

@@ -83,7 +83,7 @@ def preview_gains(
         horizon_s: preview horizon, s (N_L = round(horizon_s / dt)).
     """
     A, B, C = cart_table(dt, z_c, g)
-    # Scaled time: tau = t / dt. State [x, x' , x''] in units m, m/tau, m/tau²: S = diag(1, dt, dt²).
+    # Scaled time tau = t / dt: state [x, x', x''] in m, m/tau, m/tau²; S = diag(1, dt, dt²).
     S = np.diag([1.0, dt, dt * dt])
     As = np.linalg.solve(S, A @ S)  # = A with dt = 1
     Bs = np.linalg.solve(S, B) / dt**3  # input in m/tau³
@@ -118,7 +118,15 @@ def preview_gains(
     g_x = (K[0, 1:] @ np.linalg.inv(S)) / dt**3
     g_p = g_p_s / dt**3
     return PreviewGains(
-        A=A, B=B, C=C, g_i=float(g_i), g_x=g_x, g_p=g_p, dt=dt, z_c=z_c, g=g,
+        A=A,
+        B=B,
+        C=C,
+        g_i=float(g_i),
+        g_x=g_x,
+        g_p=g_p,
+        dt=dt,
+        z_c=z_c,
+        g=g,
         dare_residual=dare_residual,
     )
 

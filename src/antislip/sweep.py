@@ -40,11 +40,27 @@ from .errors import ConfigError
 __all__ = ["load_grid", "expand_grid", "run_one", "run_sweep", "OUTPUT_COLUMNS"]
 
 OUTPUT_COLUMNS = (
-    "status", "error", "wall_s",
-    "speed_kmh", "cycle_s", "step_length_m", "double_support_ratio_used", "step_height_m",
-    "plan_mz_ratio_max", "plan_zmp_err_max_x_m", "plan_zmp_err_max_y_m", "active_constraints",
-    "max_abs_yaw_deg", "final_yaw_deg", "max_zmp_error_m", "rms_zmp_error_m", "min_zmp_margin_m",
-    "frac_single_support_mz_over_permissible", "max_foot_yaw_slip_deg", "distance_m", "fell",
+    "status",
+    "error",
+    "wall_s",
+    "speed_kmh",
+    "cycle_s",
+    "step_length_m",
+    "double_support_ratio_used",
+    "step_height_m",
+    "plan_mz_ratio_max",
+    "plan_zmp_err_max_x_m",
+    "plan_zmp_err_max_y_m",
+    "active_constraints",
+    "max_abs_yaw_deg",
+    "final_yaw_deg",
+    "max_zmp_error_m",
+    "rms_zmp_error_m",
+    "min_zmp_margin_m",
+    "frac_single_support_mz_over_permissible",
+    "max_foot_yaw_slip_deg",
+    "distance_m",
+    "fell",
     "realtime_factor",
 )
 GRID_KEYS = {"config", "set", "zip", "grid", "case", "task"}
@@ -64,7 +80,9 @@ def load_grid(path: str | Path) -> dict[str, Any]:
         raise ConfigError("GRID", str(path), "must hold a mapping")
     for k in g:
         if k not in GRID_KEYS:
-            raise ConfigError(f"grid.{k}", g[k], "unknown key (known: " + ", ".join(sorted(GRID_KEYS)) + ")")
+            raise ConfigError(
+                f"grid.{k}", g[k], "unknown key (known: " + ", ".join(sorted(GRID_KEYS)) + ")"
+            )
     for sec in ("set", "zip", "grid"):
         if g.get(sec) is not None and not isinstance(g[sec], dict):
             raise ConfigError(f"grid.{sec}", g[sec], "must be a mapping of dotted keys")
@@ -81,8 +99,14 @@ def load_grid(path: str | Path) -> dict[str, Any]:
     base = g.get("config")
     if base is not None:
         base = str((p.parent / base).resolve())
-    return {"config": base, "set": g.get("set") or {}, "zip": g.get("zip") or {},
-            "grid": g.get("grid") or {}, "case": g.get("case"), "task": task}
+    return {
+        "config": base,
+        "set": g.get("set") or {},
+        "zip": g.get("zip") or {},
+        "grid": g.get("grid") or {},
+        "case": g.get("case"),
+        "task": task,
+    }
 
 
 def expand_grid(grid: dict[str, Any]) -> list[dict[str, Any]]:
@@ -100,15 +124,25 @@ def expand_grid(grid: dict[str, Any]) -> list[dict[str, Any]]:
             case = ov.pop("case", grid["case"])
             if task not in TASKS:
                 raise ConfigError("grid.task", task, "must be one of " + " | ".join(TASKS))
-            key = json.dumps({"ov": ov, "case": case, "task": task,
-                              "config": grid["config"]}, sort_keys=True, default=str)
-            runs.append({"run_id": hashlib.sha1(key.encode()).hexdigest()[:12], "overrides": ov,
-                         "task": task, "case": case})
+            key = json.dumps(
+                {"ov": ov, "case": case, "task": task, "config": grid["config"]},
+                sort_keys=True,
+                default=str,
+            )
+            runs.append(
+                {
+                    "run_id": hashlib.sha1(key.encode()).hexdigest()[:12],
+                    "overrides": ov,
+                    "task": task,
+                    "case": case,
+                }
+            )
     return runs
 
 
-def run_one(config_path: str | None, overrides: dict[str, Any], case: int | None,
-            task: str) -> dict[str, Any]:
+def run_one(
+    config_path: str | None, overrides: dict[str, Any], case: int | None, task: str
+) -> dict[str, Any]:
     """Plan (+ simulate, or find the fastest gait and simulate it) one run; never raises."""
     from .config import load_config
     from .errors import AntislipError
@@ -128,10 +162,12 @@ def run_one(config_path: str | None, overrides: dict[str, Any], case: int | None
         p = plan(cfg, case)
         s = p.summary
         row.update(
-            speed_kmh=row.get("speed_kmh", s["speed_kmh"]), cycle_s=s["cycle_s"],
+            speed_kmh=row.get("speed_kmh", s["speed_kmh"]),
+            cycle_s=s["cycle_s"],
             step_length_m=p.config.gait.step_length,
             double_support_ratio_used=p.config.gait.double_support_ratio,
-            step_height_m=p.config.gait.step_height, plan_mz_ratio_max=s["mz_ratio_max"],
+            step_height_m=p.config.gait.step_height,
+            plan_mz_ratio_max=s["mz_ratio_max"],
             plan_zmp_err_max_x_m=s["zmp_model_err_max_m"][0],
             plan_zmp_err_max_y_m=s["zmp_model_err_max_m"][1],
         )
@@ -174,8 +210,14 @@ def _read_done(path: Path, columns: list[str]) -> dict[str, dict[str, str]]:
     return {r[0]: dict(zip(header, r)) for r in good}
 
 
-def run_sweep(grid_path: str | Path, out_dir: str | Path, *, workers: int = 2,
-              scheduler: str | None = None, progress: bool = True) -> dict[str, Any]:
+def run_sweep(
+    grid_path: str | Path,
+    out_dir: str | Path,
+    *,
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
     """Run (or resume) a sweep. Returns counts and the results path."""
     from dask.distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
@@ -203,23 +245,47 @@ def run_sweep(grid_path: str | Path, out_dir: str | Path, *, workers: int = 2,
                 client = Client(scheduler)
                 cluster = None
             else:
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       host="127.0.0.1", dashboard_address=None)
+                cluster = LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                )
                 client = Client(cluster)
             try:
-                futs = {client.submit(run_one, grid["config"], r["overrides"], r["case"],
-                                      r["task"], key=f"run-{r['run_id']}", pure=False): r
-                        for r in todo}
-                bar = tqdm(total=len(runs), initial=len(done), desc="sweep", unit="run",
-                           disable=not progress)
+                futs = {
+                    client.submit(
+                        run_one,
+                        grid["config"],
+                        r["overrides"],
+                        r["case"],
+                        r["task"],
+                        key=f"run-{r['run_id']}",
+                        pure=False,
+                    ): r
+                    for r in todo
+                }
+                bar = tqdm(
+                    total=len(runs),
+                    initial=len(done),
+                    desc="sweep",
+                    unit="run",
+                    disable=not progress,
+                )
                 for fut in as_completed(futs):
                     r = futs[fut]
                     try:
                         res = fut.result()
                     except Exception as exc:  # noqa: BLE001 - e.g. a worker died
                         res = {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
-                    row = {"run_id": r["run_id"], "task": r["task"], "case": r["case"],
-                           **r["overrides"], **res}
+                    row = {
+                        "run_id": r["run_id"],
+                        "task": r["task"],
+                        "case": r["case"],
+                        **r["overrides"],
+                        **res,
+                    }
                     w.writerow(row)
                     fh.flush()
                     os.fsync(fh.fileno())
@@ -231,5 +297,10 @@ def run_sweep(grid_path: str | Path, out_dir: str | Path, *, workers: int = 2,
                 client.close()
                 if cluster is not None:
                     cluster.close()
-    return {"total": len(runs), "done_before": len(done), "computed": computed,
-            "errors": errors, "results": str(path)}
+    return {
+        "total": len(runs),
+        "done_before": len(done),
+        "computed": computed,
+        "errors": errors,
+        "results": str(path),
+    }

@@ -130,7 +130,10 @@ def _check_bounds(a_up: np.ndarray, a_dn: np.ndarray) -> None:
     if worst <= 0:
         raise InfeasibleGait(
             "yaw friction (Eq. 24): the pendulum's yaw moment M_z^pend exceeds T_fcri",
-            -worst, 0.0, "m/s^2", "no swing acceleration is admissible",
+            -worst,
+            0.0,
+            "m/s^2",
+            "no swing acceleration is admissible",
         )
 
 
@@ -165,7 +168,10 @@ def bang_coast_bang(a_up: np.ndarray, a_dn: np.ndarray, distance_m: float, dt: f
     d_max = float(b.distance(t1_max))
     if distance_m > d_max * (1 + 1e-12):
         raise InfeasibleGait(
-            "yaw friction (Eqs. 20-24): swing travel", distance_m, d_max, "m",
+            "yaw friction (Eqs. 20-24): swing travel",
+            distance_m,
+            d_max,
+            "m",
             f"the swing of {n * dt:.4f} s is too short for this travel",
         )
     if distance_m <= 0:
@@ -237,7 +243,10 @@ def bang_coast_bang_batch(
     if np.any(d > d_max * (1 + 1e-12)):
         i = int(np.argmax(d - d_max))
         raise InfeasibleGait(
-            "yaw friction (Eqs. 20-24): swing travel", float(d[i]), float(d_max[i]), "m",
+            "yaw friction (Eqs. 20-24): swing travel",
+            float(d[i]),
+            float(d_max[i]),
+            "m",
             f"the swing of {n * dt:.4f} s is too short for this travel",
         )
     target = np.minimum(d, d_max)
@@ -256,8 +265,7 @@ def bang_coast_bang_batch(
     v[:, -1] = 0.0
     a_held = np.hstack([u, z])
     return [
-        SwingX(x=x[r], v=v[r], a=a_held[r], t_ac=float(t1[r]), t_de=float(tau[r]))
-        for r in range(m)
+        SwingX(x=x[r], v=v[r], a=a_held[r], t_ac=float(t1[r]), t_de=float(tau[r])) for r in range(m)
     ]
 
 
@@ -348,7 +356,8 @@ def lift_z(height_m: float, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, 
 def acceleration_bounds(
     t_fcri_nm: np.ndarray, mz_pend_nm: np.ndarray, m_swg: float, dy: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of Eq. 24 (corrected): a_up = (T_fcri + s M_z^pend)/(m|Δy|), a_dn = (T_fcri − s M_z^pend)/(m|Δy|).
+    """Bounds of Eq. 24 (corrected), s = sign(Δy):
+    a_up = (T_fcri + s M_z^pend)/(m|Δy|), a_dn = (T_fcri − s M_z^pend)/(m|Δy|).
 
     Args:
         t_fcri_nm: (n,) threshold moment, N*m.

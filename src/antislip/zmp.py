@@ -31,7 +31,10 @@ def reference_zmp(t: np.ndarray, zmp_knots: np.ndarray) -> np.ndarray:
         zmp_knots: (K, 3) rows (t, x, y).
     """
     return np.column_stack(
-        [np.interp(t, zmp_knots[:, 0], zmp_knots[:, 1]), np.interp(t, zmp_knots[:, 0], zmp_knots[:, 2])]
+        [
+            np.interp(t, zmp_knots[:, 0], zmp_knots[:, 1]),
+            np.interp(t, zmp_knots[:, 0], zmp_knots[:, 2]),
+        ]
     )
 
 
