@@ -49,8 +49,11 @@ PRESETS = ("lumped", "distributed")
 CASES = (1, 3)
 
 
-@pytest.fixture(scope="module", params=[(p, c) for p in PRESETS for c in CASES],
-                ids=lambda pc: f"{pc[0]}-case{pc[1]}")
+@pytest.fixture(
+    scope="module",
+    params=[(p, c) for p in PRESETS for c in CASES],
+    ids=lambda pc: f"{pc[0]}-case{pc[1]}",
+)
 def compared(request):
     preset, case = request.param
     cfg = load_config(overrides={"gait.steps": 2, "robot.mass_distribution": preset})
@@ -121,8 +124,9 @@ def test_wrench_dict_api():
     # trunk's mass centre), midway between the feet in y
     wb = whole_body(p.config, p.pelvis, p.q, p.dt)
     assert w["zmp"][10] == pytest.approx(wb.zmp[10], abs=1e-4)
-    assert w["zmp"][10, 1] == pytest.approx(0.5 * (p.ankle_left[10, 1] + p.ankle_right[10, 1]),
-                                            abs=1e-9)
+    assert w["zmp"][10, 1] == pytest.approx(
+        0.5 * (p.ankle_left[10, 1] + p.ankle_right[10, 1]), abs=1e-9
+    )
 
 
 def test_free_joint_convention():

@@ -249,9 +249,11 @@ class SimConfig:
         pads_nx, pads_ny: sole contact pads along x and y (5 x 5 reaches the sole edges).
         fall_height: the run counts as a fall when the pelvis drops below this, m.
         fall_tilt_deg: ... or the trunk tilts more than this, deg.
-        feedforward: ``none`` (pure position servos, as the paper) or ``inverse_dynamics``:
-            add the joint torques the planned motion needs (deflection compensation; still open
-            loop, no feedback on the robot's state).
+        feedforward: ``none`` (pure position servos) or ``inverse_dynamics`` (default): add
+            the joint torques the planned motion needs (servo deflection compensation; still
+            open loop, no feedback on the robot's state).
+        compensate_pads: with ``inverse_dynamics``, also lengthen each loaded leg by its sole
+            pads' planned compression (contact deflection compensation).
     """
 
     timestep: float = _rule("positive", default=0.001)
@@ -264,8 +266,9 @@ class SimConfig:
     fall_height: float = _rule("positive", default=0.45)
     fall_tilt_deg: float = _rule("positive", default=30.0)
     feedforward: Literal["none", "inverse_dynamics"] = _rule(
-        "choice", default="none", choices=("none", "inverse_dynamics")
+        "choice", default="inverse_dynamics", choices=("none", "inverse_dynamics")
     )
+    compensate_pads: bool = _rule("bool", default=True)
 
 
 @dataclass(frozen=True)
