@@ -17,7 +17,7 @@ from antislip.config import load_config
 from antislip.footsteps import DOUBLE
 from antislip.planner import plan
 from antislip.sim import SimResult, simulate
-from antislip.sim.simulate import ARRAY_NAMES
+from antislip.sim.simulate import ARRAY_NAMES, METRIC_KEYS
 
 # the package re-exports the function `simulate`, which hides the module of the same name
 sim_mod = importlib.import_module("antislip.sim.simulate")
@@ -32,16 +32,7 @@ TIMING_KEYS = {"feedforward_time_s", "realtime_factor", "steps_per_s", "wall_tim
 WEAK_KP = 200.0  # N*m/rad: cannot hold the robot up
 
 REQUIRED_METRICS = {
-    "max_abs_yaw_deg",
-    "final_yaw_deg",
-    "max_zmp_error_m",
-    "rms_zmp_error_m",
-    "min_zmp_margin_m",
-    "frac_single_support_mz_over_permissible",
-    "max_foot_yaw_slip_deg",
-    "distance_m",
-    "fell",
-    "realtime_factor",
+    *METRIC_KEYS,
     "steps_per_s",
     "sim_time_s",
     "unstable",

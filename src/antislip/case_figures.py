@@ -40,6 +40,24 @@ def _support_bounds(run, axis: int) -> tuple[np.ndarray, np.ndarray]:
     return ank - half, ank + half
 
 
+def _multibody_zmp(run) -> np.ndarray:
+    from .multibody import whole_body
+
+    p = run.plan
+    return whole_body(p.config, p.pelvis, p.q, p.dt).zmp
+
+
+def _multibody_mz(run) -> np.ndarray:
+    from .multibody import whole_body
+    from .planner import _support_point
+
+    p = run.plan
+    pos = np.stack([p.ankle_left, p.ankle_right])
+    return whole_body(p.config, p.pelvis, p.q, p.dt).moment_about(_support_point(p.timeline, pos))[
+        :, 2
+    ]
+
+
 def fig5_zmp(runs: list, path: Path) -> Path:
     """Fig. 5: measured ZMP (ankle F/T) vs the support sole's boundaries, Cases 1 and 2."""
     sel = [r for r in runs if r.case in (1, 2)]
@@ -52,6 +70,12 @@ def fig5_zmp(runs: list, path: Path) -> Path:
             ax.plot(s.t, lo, "k:", lw=0.8, label="sole boundary")
             ax.plot(s.t, hi, "k:", lw=0.8)
             ax.plot(s.t, s.zmp_ref[:, i], "k", lw=0.8, label="reference ZMP")
+            n = s.t.size
+            pred3 = run.plan.zmp_three_mass
+            ax.plot(s.t, pred3[:n, i], "C0--", lw=0.7, label="planned, three-mass model")
+            ax.plot(
+                s.t, _multibody_zmp(run)[:n, i], "C2--", lw=0.7, label="planned, multibody model"
+            )
             ax.plot(s.t, s.zmp_measured[:, i], "C3", lw=0.8, label="measured ZMP (F/T)")
             ax.set_ylabel(f"{name} [m]")
             ax.set_xlim(1.5, s.t[-1])
@@ -74,7 +98,21 @@ def fig6_sole_moment(runs_mu2: dict[int, Any], path: Path) -> Path:
             s.t, -band, band, color="C2", alpha=0.25, label=f"permissible (μ_s = {mu_s:g})"
         )
         ax.plot(s.t, np.where(ss, s.sole_mz, np.nan), "C3", lw=0.8, label="sole yaw moment")
-        ax.plot(s.t, np.where(ss, s.mz_required, np.nan), "k--", lw=0.6, label="planned (Eq. 9)")
+        n = s.t.size
+        ax.plot(
+            s.t,
+            np.where(ss, run.plan.mz_three_mass[:n], np.nan),
+            "C0--",
+            lw=0.6,
+            label="planned, three-mass (Eq. 9)",
+        )
+        ax.plot(
+            s.t,
+            np.where(ss, _multibody_mz(run)[:n], np.nan),
+            "k--",
+            lw=0.6,
+            label="planned, multibody",
+        )
         over = np.mean(np.abs(s.sole_mz[ss]) > band[ss]) if ss.any() else float("nan")
         ax.set_title(
             f"Case {case}, floor μ = {mu_floor:g}: {100 * over:.1f} % of single support "

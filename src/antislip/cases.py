@@ -27,6 +27,7 @@ from .config import Config
 from .errors import AntislipError
 from .io import atomic_write, write_json
 from .planner import CASES, GaitPlan, plan
+from .sim.simulate import METRIC_KEYS
 
 __all__ = ["PAPER_RESULTS", "CaseRun", "run_case", "run_cases", "ROBUST_GAINS", "ROBUST_MU"]
 
@@ -42,19 +43,6 @@ ROBUST_GAINS: tuple[tuple[float, float], ...] = ((2.0e4, 400.0), (4.0e4, 800.0),
 ROBUST_MU: tuple[float, ...] = (0.65, 0.75, 0.85)
 #: Ordering the paper reports, by max |yaw|.
 PAPER_ORDER = (1, 3, 2, 4)
-
-METRIC_COLUMNS = (
-    "max_abs_yaw_deg",
-    "final_yaw_deg",
-    "max_zmp_error_m",
-    "rms_zmp_error_m",
-    "min_zmp_margin_m",
-    "frac_single_support_mz_over_permissible",
-    "max_foot_yaw_slip_deg",
-    "distance_m",
-    "fell",
-    "realtime_factor",
-)
 
 
 @dataclass
@@ -82,7 +70,7 @@ def run_case(
     p = plan(cfg, case)
     res = simulate(p, mu=mu, kp=kp, kv=kv, progress=progress)
     row = {"case": case, "swing_x": CASES[case][0], "zmp_compensation": CASES[case][1]}
-    row.update({k: res.metrics.get(k) for k in METRIC_COLUMNS})
+    row.update({k: res.metrics.get(k) for k in METRIC_KEYS})
     row["signed_max_yaw_deg"] = _signed_max(res.yaw_deg)
     row["paper_max_yaw_deg"] = PAPER_RESULTS[case]["max_yaw_deg"]
     row["paper_final_yaw_deg"] = PAPER_RESULTS[case]["final_yaw_deg"]
@@ -278,6 +266,10 @@ def run_cases(
     from . import case_figures
 
     out = Path(out_dir)
+    if cfg.gait.cycle == "min":
+        # same parameters for every case: the longer slip-free minimum of the two friction cases
+        cycle = max(plan(cfg, c).summary["cycle_s"] for c in (1, 2))
+        cfg = cfg.with_overrides({"gait.cycle": cycle})
     runs: list[CaseRun] = []
     bar = tqdm(total=4, desc="cases", unit="case", disable=not progress, leave=False)
     for c in CASES:

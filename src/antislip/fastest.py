@@ -34,7 +34,7 @@ from .config import Config, config_to_dict
 from .errors import AntislipError, InfeasibleGait, UnreachablePose
 from .footsteps import DOUBLE, LEFT
 from .limits import gait_limits
-from .planner import GaitPlan, multibody_min_cycle, plan
+from .planner import GaitPlan, multibody_min_cycle, plan, shortest_feasible_cycle
 
 __all__ = ["FastestGait", "min_cycle", "gait_constraints", "fastest_gait"]
 
@@ -43,28 +43,12 @@ ALPHA_MAX = 1.0  # the cycle may be up to twice the slip-free minimum
 
 
 def _quartic_min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
-    dt, r = cfg.planner.dt, cfg.gait.double_support_ratio
-
-    def attempt(n: int) -> GaitPlan | None:
-        p = plan(cfg.with_overrides({"gait.cycle": n * dt / (1 - r)}))
+    def ok(c: Config) -> GaitPlan | None:
+        p = plan(c)
         return p if p.summary["mz_ratio_max"] <= 1.0 else None
 
-    lo = max(int(gait_limits(cfg).t_swing_min_s / dt), 20)  # the friction profile is faster
-    hi = int(lo * 1.3)
-    best = attempt(hi)
-    while best is None:
-        lo, hi = hi, int(hi * 1.2)
-        if hi * dt > 10:
-            raise InfeasibleGait("yaw friction, quartic swing", hi * dt, 10.0, "s")
-        best = attempt(hi)
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        p = attempt(mid)
-        if p is None:
-            lo = mid
-        else:
-            hi, best = mid, p
-    return hi * dt / (1 - r), best
+    n0 = int(gait_limits(cfg).t_swing_min_s / cfg.planner.dt)  # the friction profile is faster
+    return shortest_feasible_cycle(cfg, ok, n0, what="yaw friction, quartic swing")
 
 
 def min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
@@ -72,8 +56,7 @@ def min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
     if cfg.gait.swing_x == "quartic":
         return _quartic_min_cycle(cfg)
     if cfg.planner.model == "multibody":
-        cycle, p = multibody_min_cycle(cfg)
-        return cycle, p if p is not None else plan(cfg.with_overrides({"gait.cycle": cycle}))
+        return multibody_min_cycle(cfg)
     dt, r = cfg.planner.dt, cfg.gait.double_support_ratio
     n0 = math.ceil(gait_limits(cfg).t_swing_min_s / dt - 1e-9)
     for n in range(n0, n0 + 40):  # M_z^pend may need a few samples more than M_z^pend = 0

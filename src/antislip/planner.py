@@ -32,7 +32,14 @@ from .swing import acceleration_bounds, bang_coast_bang_batch, lift_z, quartic_x
 from .three_mass import point_mass_moment, zmp_of_point_masses
 from .zmp import compensated_pendulum_zmp, reference_zmp
 
-__all__ = ["GaitPlan", "plan", "CASES", "config_for_case", "multibody_min_cycle"]
+__all__ = [
+    "GaitPlan",
+    "plan",
+    "CASES",
+    "config_for_case",
+    "multibody_min_cycle",
+    "shortest_feasible_cycle",
+]
 
 #: The paper's four cases: (swing_x, zmp_compensation).
 CASES: dict[int, tuple[str, bool]] = {
@@ -284,16 +291,18 @@ def _three_mass_stage(
     margin: float,
     scale: list[float] | None = None,
     offset: np.ndarray | None = None,
+    mz_init: list[np.ndarray] | None = None,
 ) -> dict[str, Any]:
     """Swing ↔ M_z^pend fixed point of Eq. 24 → compensated reference → preview control.
 
     ``scale`` shrinks each swing's acceleration bounds (multibody yaw correction); ``offset`` is
-    added to the pendulum reference (multibody ZMP correction).
+    added to the pendulum reference (multibody ZMP correction); ``mz_init`` warm-starts the
+    fixed point with the previous round's M_z^pend.
     """
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity
     friction = gait.swing_x == "friction"
-    mz_sw = [np.zeros(sw.n + 1) for sw in tl.swings]
+    mz_sw = mz_init if mz_init is not None else [np.zeros(sw.n + 1) for sw in tl.swings]
     max_iter = pl.mpend_iterations if friction else 1
     iterations, change = 0, float("inf")
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
@@ -333,6 +342,7 @@ def _three_mass_stage(
         "tf_all": tf_all,
         "info": info,
         "st": st,
+        "mz_sw": mz_sw,
         "pend_ref": pend_ref,
         "zmp_pend": zmp_pend,
         "iterations": iterations,
@@ -383,7 +393,8 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q)
 
     Each round computes the whole-body ZMP and support-ankle yaw moment of the current joint
     motion (:mod:`antislip.multibody`), then
-    - ZMP: feeds the error back into the pendulum reference (Kajita 2003's second stage);
+    - ZMP (with ``gait.zmp_compensation``): feeds the error back into the pendulum reference
+      (Kajita 2003's second stage);
     - yaw (friction swing): scales each swing's acceleration bounds by T_fcri / max|M_z| of
       that swing (slightly less), so the multibody moment meets T_fcri at its peak;
     and re-plans swing, preview and IK. It stops when the single-support ZMP error is below
@@ -423,21 +434,31 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q)
         ok_yaw = (not friction) or ratio <= 1.0
         if ok_yaw and (best is None or e_max < best[0]):
             best = (e_max, stage, pelvis, q, wb)
-        if ok_yaw and e_max < pl.mb_tol:
+        if ok_yaw and (e_max < pl.mb_tol or not cfg.gait.zmp_compensation):
             break
         settled = rnd > 2 and rounds[-2]["swing_bound_scale"] == scale
         if settled and ok_yaw and e_max > 0.98 * max(rounds[-2]["zmp_err_max_m"]):
             break  # stopped improving (and the yaw scaling has settled)
         if rnd == pl.mb_iterations:
             break
-        offset = offset - err
+        if cfg.gait.zmp_compensation:  # Cases 2 and 4 stay plain LIPM preview control
+            offset = offset - err
         if friction:
             scale = [
                 s * min(1.0, (1.0 - 2e-3) / r) if r > 1.0 - 2e-3 else s
                 for s, r in zip(scale, per_swing)
             ]
         stage = _three_mass_stage(
-            cfg, tl, zmp_ref, gains, lifts, tf_rest, margin=margin, scale=scale, offset=offset
+            cfg,
+            tl,
+            zmp_ref,
+            gains,
+            lifts,
+            tf_rest,
+            margin=margin,
+            scale=scale,
+            offset=offset,
+            mz_init=stage["mz_sw"],
         )
         pelvis, q = _hip_and_joints(cfg, tl, stage["com"], stage["pos"])
     if best is None:
@@ -452,36 +473,32 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q)
     return stage, pelvis, q, wb, rounds
 
 
-def multibody_min_cycle(cfg: Config) -> tuple[float, GaitPlan | None]:
-    """Shortest step cycle whose multibody plan keeps |M_z| ≤ T_fcri (friction swing), s.
+def shortest_feasible_cycle(
+    cfg: Config, attempt_ok, n_start: int, *, what: str
+) -> tuple[float, GaitPlan]:
+    """Shortest cycle (whole samples of single support) whose plan passes ``attempt_ok``.
 
-    Bisection over whole samples of single support, starting from the three-mass minimum;
-    each trial is a full multibody plan. Returns the cycle and its plan.
+    ``attempt_ok(cfg_at_cycle) -> GaitPlan | None``; feasibility is assumed monotone in the
+    cycle. Tries ``n_start``, grows by 10 % until feasible, then bisects. Returns the cycle, s,
+    and its plan.
     """
-    cfg = cfg.with_overrides({"planner.model": "multibody", "gait.swing_x": "friction"})
     dt, r = cfg.planner.dt, cfg.gait.double_support_ratio
-    lim = gait_limits(cfg)
-    lo = math.ceil(lim.t_swing_min_s / dt - 1e-9)  # samples of single support
 
     def attempt(n_ss: int) -> GaitPlan | None:
         try:
-            return plan(cfg.with_overrides({"gait.cycle": n_ss * dt / (1 - r)}))
+            return attempt_ok(cfg.with_overrides({"gait.cycle": n_ss * dt / (1 - r)}))
         except InfeasibleGait:
             return None
 
-    best = attempt(lo)
+    lo = hi = max(n_start, 10)
+    best = attempt(hi)
     if best is not None:
-        return lo * dt / (1 - r), best
-    hi = lo
+        return hi * dt / (1 - r), best
     while best is None:
         lo, hi = hi, int(math.ceil(hi * 1.1))
         if hi * dt > 10.0:
             raise InfeasibleGait(
-                "yaw friction, multibody model",
-                hi * dt,
-                10.0,
-                "s",
-                "no single-support time up to 10 s keeps the limit",
+                what, hi * dt, 10.0, "s", "no single-support time up to 10 s keeps the yaw limit"
             )
         best = attempt(hi)
     while hi - lo > 1:
@@ -492,6 +509,17 @@ def multibody_min_cycle(cfg: Config) -> tuple[float, GaitPlan | None]:
         else:
             hi, best = mid, p
     return hi * dt / (1 - r), best
+
+
+def multibody_min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
+    """Shortest step cycle whose multibody plan keeps |M_z| ≤ T_fcri (friction swing), s.
+
+    Searches whole samples of single support from the three-mass minimum (each trial a full
+    multibody plan). Returns the cycle and its plan.
+    """
+    cfg = cfg.with_overrides({"planner.model": "multibody", "gait.swing_x": "friction"})
+    n0 = math.ceil(gait_limits(cfg).t_swing_min_s / cfg.planner.dt - 1e-9)
+    return shortest_feasible_cycle(cfg, plan, n0, what="yaw friction, multibody model")
 
 
 def plan(config: Config, case: int | None = None) -> GaitPlan:
@@ -519,8 +547,7 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
         and cfg.planner.model == "multibody"
         and cfg.gait.swing_x == "friction"
     ):
-        cycle, best = multibody_min_cycle(cfg)
-        return best if best is not None else plan(cfg.with_overrides({"gait.cycle": cycle}))
+        return multibody_min_cycle(cfg)[1]
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity
     lim = gait_limits(cfg)

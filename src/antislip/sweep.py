@@ -36,6 +36,7 @@ from typing import Any
 import yaml
 
 from .errors import ConfigError
+from .sim.simulate import METRIC_KEYS
 
 __all__ = ["load_grid", "expand_grid", "run_one", "run_sweep", "OUTPUT_COLUMNS"]
 
@@ -52,16 +53,7 @@ OUTPUT_COLUMNS = (
     "plan_zmp_err_max_x_m",
     "plan_zmp_err_max_y_m",
     "active_constraints",
-    "max_abs_yaw_deg",
-    "final_yaw_deg",
-    "max_zmp_error_m",
-    "rms_zmp_error_m",
-    "min_zmp_margin_m",
-    "frac_single_support_mz_over_permissible",
-    "max_foot_yaw_slip_deg",
-    "distance_m",
-    "fell",
-    "realtime_factor",
+    *METRIC_KEYS,
 )
 GRID_KEYS = {"config", "set", "zip", "grid", "case", "task"}
 TASKS = ("simulate", "plan", "fastest")

@@ -35,8 +35,9 @@ support), are computed once before the run and added to the servo by shifting it
 u = q_ref + (kv/kp)·q̇_ref + τ_ff/kp gives τ = kp(q_ref − q) + kv(q̇_ref − q̇) + τ_ff. With it
 the servos no longer sag under the load (gravity, inertia); nothing is measured on the robot.
 ``none`` is pure position playback. ``sim.compensate_pads`` (default true) also lengthens
-each loaded leg by the planned compression of its pads, f_z / K_foot (:func:`antislip.sim.inverse.feedforward`): Δq = J⁻¹(0, 0, −δ, 0, 0, 0)
-is added to the target (and kv/kp·Δq̇), and the initial pelvis is raised by δ at t = 0 so the
+each loaded leg by the planned compression of its pads, δ = f_z / K_foot
+(:func:`antislip.sim.inverse.feedforward`): Δq = J⁻¹(0, 0, −δ, 0, 0, 0) is added to the
+target (and kv/kp·Δq̇), and the initial pelvis is raised by δ at t = 0 so the
 robot starts in equilibrium. ``q_ref`` and the tracking error stay those of ``plan.q``.
 
 Known sensitivity
@@ -98,10 +99,7 @@ arrays and metrics.
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -113,6 +111,7 @@ import numpy as np
 
 from ..footsteps import DOUBLE, LEFT, RIGHT
 from ..friction import mean_radius_rectangle
+from ..io import write_json, write_npz
 from ..planner import GaitPlan
 from . import contact
 from .inverse import feedforward as _feedforward
@@ -124,6 +123,20 @@ FT_MIN_FZ = 20.0  # [N] a foot enters the F/T ZMP only with at least this normal
 CONTACT_MIN_N = 20.0  # [N] pad normal force above which a foot counts as on the floor
 TOUCHDOWN_SKIP_S = 0.040  # [s] ZMP metrics leave out this long after each touch-down
 PROGRESS_EVERY = 100  # [steps] between progress callbacks
+
+#: The headline metrics of a run (the case table, sweep rows).
+METRIC_KEYS = (
+    "max_abs_yaw_deg",
+    "final_yaw_deg",
+    "max_zmp_error_m",
+    "rms_zmp_error_m",
+    "min_zmp_margin_m",
+    "frac_single_support_mz_over_permissible",
+    "max_foot_yaw_slip_deg",
+    "distance_m",
+    "fell",
+    "realtime_factor",
+)
 
 ARRAY_NAMES = (
     "t",
@@ -211,45 +224,13 @@ class SimResult:
         failure never leaves a partial output file. Returns the two paths.
         """
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        npz = _atomic_write(out / "sim.npz", lambda fh: np.savez_compressed(fh, **self.arrays()))
-        js = _atomic_write(
-            out / "metrics.json",
-            lambda fh: fh.write(
-                (json.dumps(_jsonable(self.metrics), indent=2, sort_keys=True) + "\n").encode()
-            ),
+        return write_npz(out / "sim.npz", self.arrays()), write_json(
+            out / "metrics.json", self.metrics
         )
-        return npz, js
 
 
 def _first_diff(x: np.ndarray, dt: float) -> np.ndarray:
     return np.gradient(x, dt, axis=0) if x.shape[0] > 1 else np.zeros_like(x)
-
-
-def _atomic_write(path: Path, write: Callable[[Any], Any]) -> Path:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
