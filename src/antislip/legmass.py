@@ -113,12 +113,16 @@ def leg_mass_study(results_dir: str | Path, out_dir: str | Path | None = None) -
     holds = bool(
         adv_h is not None and adv_l is not None and adv_h > 0.05 and adv_l < 0.05 and binds_h
     )
+    first_bound = next((e["share"] for e in data if e["yaw_binds_friction"]), None)
     conclusion = (
+        f"Slip (the yaw friction limit) binds the friction planner's fastest gait from a leg "
+        f"share of {'—' if first_bound is None else f'{first_bound:.3f}'} on (paper: 1/6). "
         f"Friction planner's speed advantage over the quartic baseline: "
         f"{'—' if adv_l is None else f'{100 * adv_l:.0f} %'} at most below 1/6, "
         f"{'—' if adv_h is None else f'{100 * adv_h:.0f} %'} at least above 1/6; "
         f"yaw friction binds the friction planner above 1/6: {binds_h}, below 1/6: {binds_l}. "
-        f"The paper's 1/6 claim {'holds' if holds else 'does not hold'} in this model."
+        f"The paper's 1/6 claim (slip binds above 1/6 and the method has no advantage below) "
+        f"{'holds' if holds else 'does not hold'} in this model."
     )
     table_path = write_json(
         out / "leg_mass.json", {"rows": data, "conclusion": conclusion, "claim_holds": holds}
