@@ -106,6 +106,19 @@ def main() -> None:
             print(f"case 1 median: {med * 1e3:.1f} ms ({it} rounds of the M_z^pend fixed point)")
         else:
             print(f"case 3 median: {med * 1e3:.1f} ms (single pass)")
+    # Multibody planning (issue target: <= 5x the three-mass plan), distributed robot at 0.7 s
+    for dist in ("lumped", "distributed"):
+        over = {"robot.mass_distribution": dist, "gait.cycle": 0.7}
+        c3 = antislip.load_config(overrides=over)
+        cm = antislip.load_config(overrides={**over, "planner.model": "multibody"})
+        pm = antislip.plan(cm, case=1)
+        t3 = statistics.median(_time(lambda c=c3: antislip.plan(c, case=1), 5))
+        tm = statistics.median(_time(lambda c=cm: antislip.plan(c, case=1), 5))
+        print(
+            f"{dist}, cycle 0.7 s, case 1: three-mass {t3 * 1e3:.1f} ms, multibody "
+            f"{tm * 1e3:.1f} ms ({len(pm.summary['multibody_rounds'])} rounds), "
+            f"ratio {tm / t3:.1f}x"
+        )
     bench_drake(p1)
 
 

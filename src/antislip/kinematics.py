@@ -86,19 +86,40 @@ def leg_fk(
         ``R_world_foot`` (after ankle roll), each (N, 3, 3).
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    R0 = np.broadcast_to(R_world_pelvis, q.shape[:-1] + (3, 3))
-    R_thigh = R0 @ rot_z(q[:, 0]) @ rot_x(q[:, 1]) @ rot_y(q[:, 2])
-    R_shank = R_thigh @ rot_y(q[:, 3])
-    R_foot = R_shank @ rot_y(q[:, 4]) @ rot_x(q[:, 5])
-    down = np.array([0.0, 0.0, -1.0])
-    p_knee = p_world_hip + thigh_length * _mv(R_thigh, down)
-    p_ankle = p_knee + shank_length * _mv(R_shank, down)
+    n = q.shape[0]
+    # Work in a (3, 3, N) layout: batched 3x3 products are ~10x faster there than as (N, 3, 3).
+    R0 = np.asarray(R_world_pelvis, dtype=float)
+    R0 = (
+        np.repeat(R0[:, :, None], n, axis=2)
+        if R0.ndim == 2
+        else np.ascontiguousarray(np.moveaxis(R0, 0, -1))
+    )
+
+    def mul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        return np.einsum("ijn,jkn->ikn", A, B)
+
+    def rot(axis: int, ang: np.ndarray) -> np.ndarray:
+        c, s = np.cos(ang), np.sin(ang)
+        out = np.zeros((3, 3, ang.size))
+        i, j = [(1, 2), (2, 0), (0, 1)][axis]
+        out[axis, axis] = 1.0
+        out[i, i] = c
+        out[j, j] = c
+        out[i, j] = -s
+        out[j, i] = s
+        return out
+
+    R_thigh = mul(mul(mul(R0, rot(2, q[:, 0])), rot(0, q[:, 1])), rot(1, q[:, 2]))
+    R_shank = mul(R_thigh, rot(1, q[:, 3]))
+    R_foot = mul(mul(R_shank, rot(1, q[:, 4])), rot(0, q[:, 5]))
+    p_knee = p_world_hip - thigh_length * R_thigh[:, 2, :].T  # R @ (0, 0, -1)
+    p_ankle = p_knee - shank_length * R_shank[:, 2, :].T
     return {
         "p_world_knee": p_knee,
         "p_world_ankle": p_ankle,
-        "R_world_thigh": R_thigh,
-        "R_world_shank": R_shank,
-        "R_world_foot": R_foot,
+        "R_world_thigh": np.moveaxis(R_thigh, -1, 0),
+        "R_world_shank": np.moveaxis(R_shank, -1, 0),
+        "R_world_foot": np.moveaxis(R_foot, -1, 0),
     }
 
 

@@ -114,10 +114,11 @@ def _angular_velocity(R: np.ndarray, dt: float) -> np.ndarray:
     """ω from central differences: [ω]× = Ṙ Rᵀ (world frame), (N, 3)."""
     dR = np.zeros_like(R)
     dR[1:-1] = (R[2:] - R[:-2]) / (2.0 * dt)
-    W = dR @ np.swapaxes(R, 1, 2)
-    return 0.5 * np.stack(
-        [W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0], W[:, 1, 0] - W[:, 0, 1]], axis=1
-    )
+
+    def w(i: int, j: int) -> np.ndarray:  # (Ṙ Rᵀ)_ij
+        return np.einsum("nk,nk->n", dR[:, i, :], R[:, j, :])
+
+    return 0.5 * np.stack([w(2, 1) - w(1, 2), w(0, 2) - w(2, 0), w(1, 0) - w(0, 1)], axis=1)
 
 
 def _spin_rate(m: LinkMotion, dt: float) -> np.ndarray:
