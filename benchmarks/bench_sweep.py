@@ -5,7 +5,7 @@ into a fresh directory, ``--repeat`` times, and prints the median wall time of e
 throughput ratio (target >= 1.7x on this 2-core machine). Wall times include starting the
 cluster.
 
-    python benchmarks/bench_sweep.py [--runs 12] [--repeat 3]
+    python benchmarks/bench_sweep.py [--runs 16] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from antislip.sweep import run_sweep
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--runs", type=int, default=12)
+    ap.add_argument("--runs", type=int, default=16)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     mus = [round(0.6 + 0.3 * i / max(args.runs - 1, 1), 4) for i in range(args.runs)]

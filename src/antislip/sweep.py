@@ -237,6 +237,9 @@ def run_sweep(
                 client = Client(scheduler)
                 cluster = None
             else:
+                # one BLAS/OpenMP thread per worker process: the workers are the parallelism
+                for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+                    os.environ.setdefault(var, "1")
                 cluster = LocalCluster(
                     n_workers=workers,
                     threads_per_worker=1,
