@@ -1,15 +1,12 @@
 """The four-case study: table, figures, robustness summary, video (skipped without GL)."""
 
 import json
-import os
 
 import pytest
 
 from antislip import load_config
 from antislip.case_figures import render_available
 from antislip.cases import PAPER_RESULTS, cases_markdown, run_cases, summarize_robustness
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 @pytest.fixture(scope="module")

@@ -141,6 +141,11 @@ def fig7_yaw(runs: list, path: Path) -> Path:
 
 def render_available() -> str | None:
     """None if offscreen rendering works, else the reason."""
+    import os
+
+    if not os.environ.get("MUJOCO_GL") and not os.environ.get("DISPLAY"):
+        # MuJoCo's default GLFW backend aborts the process without a display
+        return "no display and MUJOCO_GL is not set"
     try:
         import mujoco
 
