@@ -152,3 +152,15 @@ def test_property_fastest_friction_plan_keeps_the_limit(step, width, mu, shank, 
     except InfeasibleGait:
         return  # allowed: reported, not silently violated
     assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)
+
+
+def test_planning_never_imports_mujoco():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, antislip\n"
+        "antislip.plan(antislip.load_config(overrides={'gait.steps': 1}), case=1)\n"
+        "assert 'mujoco' not in sys.modules, 'planning imported mujoco'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -30,6 +30,18 @@ __all__ = [
     "gait_limits",
     "load_config",
     "plan",
+    "simulate",
+    "SimResult",
 ]
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    """``antislip.simulate`` / ``antislip.SimResult``, imported lazily so that planning never
+    loads MuJoCo."""
+    if name in ("simulate", "SimResult"):
+        from . import sim
+
+        return getattr(sim, name)
+    raise AttributeError(f"module 'antislip' has no attribute {name!r}")
