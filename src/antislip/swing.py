@@ -65,64 +65,78 @@ class SwingX:
     t_de: float = float("nan")
 
 
-def _cumulative(a_up: np.ndarray, a_dn: np.ndarray, dt: float):
-    n = a_up.size
-    k = np.arange(n)
-    w = n - k - 0.5  # position weight of an interval's acceleration at the end, in dt²
-    v_up = np.concatenate([[0.0], np.cumsum(a_up)]) * dt
-    x_up = np.concatenate([[0.0], np.cumsum(a_up * w)]) * dt * dt
-    v_dn = np.concatenate([[0.0], np.cumsum(a_dn[::-1])]) * dt
-    x_dn = np.concatenate([[0.0], np.cumsum((a_dn * w)[::-1])]) * dt * dt
-    return v_up, x_up, v_dn, x_dn
+def _root_increasing_rows(f, lo: np.ndarray, hi: np.ndarray, levels: int = 4, pts: int = 65):
+    """Row-wise root of continuous, increasing, piecewise-linear functions.
 
-
-_UNIT: dict[int, np.ndarray] = {}
-
-
-def _root_increasing(f, lo: float, hi: float, levels: int = 4, pts: int = 65) -> float:
-    """Root of a continuous, increasing, piecewise-linear vectorised f on [lo, hi].
-
-    Grid refinement (``levels`` x ``pts`` evaluations, vectorised) brackets the root to
-    (hi − lo)/(pts − 1)^levels; linear interpolation then gives it exactly where f is linear.
+    ``f`` maps (m, pts) abscissae to (m, pts) values. Grid refinement (``levels`` x ``pts``
+    vectorised evaluations) brackets each root to (hi − lo)/(pts − 1)^levels; linear
+    interpolation then gives it exactly where f is linear.
     """
-    unit = _UNIT.get(pts)
-    if unit is None:
-        unit = _UNIT.setdefault(pts, np.linspace(0.0, 1.0, pts))
+    unit = np.linspace(0.0, 1.0, pts)
+    m = lo.size
+    r = np.arange(m)
+    ylo = yhi = None
     for _ in range(levels):
-        x = lo + (hi - lo) * unit
+        x = lo[:, None] + (hi - lo)[:, None] * unit
         y = f(x)
-        i = int(np.searchsorted(y, 0.0))
-        if i == 0:
-            return float(x[0])
-        if i >= pts:
-            return float(x[-1])
-        lo, hi = float(x[i - 1]), float(x[i])
-        ylo, yhi = float(y[i - 1]), float(y[i])
-    return lo if yhi == ylo else lo - ylo * (hi - lo) / (yhi - ylo)
+        i = np.clip((y < 0).sum(axis=1), 1, pts - 1)
+        lo, hi = x[r, i - 1], x[r, i]
+        ylo, yhi = y[r, i - 1], y[r, i]
+    ylo = np.minimum(ylo, 0.0)
+    yhi = np.maximum(yhi, 0.0)
+    den = np.where(yhi > ylo, yhi - ylo, 1.0)
+    return lo - ylo * (hi - lo) / den
 
 
-class _Bang:
-    """Piecewise-linear maps of the switching times (exact under zero-order hold)."""
+class _BangRows:
+    """Switching-time maps of m bang-coast-bang profiles on n intervals (rows of (m, n) bounds).
+
+    Under zero-order hold with fractional switching inside a sample, the velocity gained by
+    accelerating until t1 and the travel it adds at the end are piecewise linear in t1 (and
+    likewise for braking over the last τ), so every map below is exact.
+    """
 
     def __init__(self, a_up: np.ndarray, a_dn: np.ndarray, dt: float) -> None:
-        self.n = a_up.size
-        self.dt = dt
-        self.grid = np.arange(self.n + 1, dtype=float)
-        self.v_up, self.x_up, self.v_dn, self.x_dn = _cumulative(a_up, a_dn, dt)
+        m, n = a_up.shape
+        self.m, self.n, self.dt = m, n, dt
+        self.rows = np.arange(m)[:, None]
+        w = n - np.arange(n) - 0.5  # weight of an interval's acceleration in the end position
+        z = np.zeros((m, 1))
+        self.v_up = np.hstack([z, np.cumsum(a_up, axis=1)]) * dt
+        self.x_up = np.hstack([z, np.cumsum(a_up * w, axis=1)]) * dt * dt
+        v_dn = np.hstack([z, np.cumsum(a_dn[:, ::-1], axis=1)]) * dt
+        self.x_dn = np.hstack([z, np.cumsum((a_dn * w)[:, ::-1], axis=1)]) * dt * dt
+        # Row-wise inverse of the increasing v_dn: normalise each row to [0, 1], offset it by
+        # its row index, and one global searchsorted serves every row.
+        self.scale = v_dn[:, -1:]
+        self.flat = (v_dn / self.scale + self.rows).ravel()
 
-    def tau_of(self, t1):
-        v = np.interp(np.asarray(t1) / self.dt, self.grid, self.v_up)
-        return np.interp(v, self.v_dn, self.grid) * self.dt
+    def _lin(self, table: np.ndarray, s: np.ndarray) -> np.ndarray:  # uniform-grid interp
+        s = np.clip(s, 0.0, self.n)
+        i = np.minimum(s.astype(int), self.n - 1)
+        f = s - i
+        return table[self.rows, i] * (1 - f) + table[self.rows, i + 1] * f
 
-    def distance(self, t1):
-        tau = self.tau_of(t1)
-        return np.interp(np.asarray(t1) / self.dt, self.grid, self.x_up) - np.interp(
-            tau / self.dt, self.grid, self.x_dn
-        )
+    def tau_of(self, t1: np.ndarray) -> np.ndarray:
+        """Braking time that cancels the velocity gained by accelerating until t1, s."""
+        n, rows = self.n, self.rows
+        q = np.minimum(self._lin(self.v_up, t1 / self.dt) / self.scale, 1.0) + rows
+        j = np.clip(np.searchsorted(self.flat, q.ravel()).reshape(q.shape) - rows * (n + 1), 1, n)
+        lo = self.flat[rows * (n + 1) + j - 1]
+        hi = self.flat[rows * (n + 1) + j]
+        f = np.where(hi > lo, (q - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
+        return (j - 1 + f) * self.dt
 
-    def t1_bang_bang(self) -> float:
+    def distance(self, t1: np.ndarray) -> np.ndarray:
+        """Travel, rest to rest, when accelerating until t1 (then coasting and braking), m."""
+        return self._lin(self.x_up, t1 / self.dt) - self._lin(self.x_dn, self.tau_of(t1) / self.dt)
+
+    def t1_bang_bang(self) -> np.ndarray:
+        """Switching time of the pure bang-bang profile (no coast), per row, s."""
         T = self.n * self.dt
-        return _root_increasing(lambda t1: t1 + self.tau_of(t1) - T, 0.0, T)
+        return _root_increasing_rows(
+            lambda t1: t1 + self.tau_of(t1) - T, np.zeros(self.m), np.full(self.m, T)
+        )
 
 
 def _check_bounds(a_up: np.ndarray, a_dn: np.ndarray) -> None:
@@ -139,10 +153,10 @@ def _check_bounds(a_up: np.ndarray, a_dn: np.ndarray) -> None:
 
 def max_bang_bang_distance(a_up: np.ndarray, a_dn: np.ndarray, dt: float) -> float:
     """Largest travel, m, reachable from rest to rest within the bounds (pure bang-bang)."""
-    a_up, a_dn = np.asarray(a_up, float), np.asarray(a_dn, float)
+    a_up, a_dn = np.atleast_2d(a_up).astype(float), np.atleast_2d(a_dn).astype(float)
     _check_bounds(a_up, a_dn)
-    b = _Bang(a_up, a_dn, dt)
-    return float(b.distance(b.t1_bang_bang()))
+    b = _BangRows(a_up, a_dn, dt)
+    return float(b.distance(b.t1_bang_bang()[:, None])[0, 0])
 
 
 def bang_coast_bang(a_up: np.ndarray, a_dn: np.ndarray, distance_m: float, dt: float) -> SwingX:
@@ -160,86 +174,20 @@ def bang_coast_bang(a_up: np.ndarray, a_dn: np.ndarray, distance_m: float, dt: f
     Raises:
         InfeasibleGait: D exceeds the bang-bang distance (the swing is too short).
     """
-    a_up, a_dn = np.asarray(a_up, float), np.asarray(a_dn, float)
-    _check_bounds(a_up, a_dn)
-    n = a_up.size
-    b = _Bang(a_up, a_dn, dt)
-    t1_max = b.t1_bang_bang()
-    d_max = float(b.distance(t1_max))
-    if distance_m > d_max * (1 + 1e-12):
-        raise InfeasibleGait(
-            "yaw friction (Eqs. 20-24): swing travel",
-            distance_m,
-            d_max,
-            "m",
-            f"the swing of {n * dt:.4f} s is too short for this travel",
-        )
-    if distance_m <= 0:
-        t1 = 0.0
-    elif distance_m >= d_max:
-        t1 = t1_max
-    else:
-        t1 = _root_increasing(lambda s: b.distance(s) - distance_m, 0.0, t1_max)
-    tau = float(b.tau_of(t1))
-    k = np.arange(n)
-    alpha = np.clip(t1 / dt - k, 0.0, 1.0)
-    beta = np.clip(tau / dt - (n - 1 - k), 0.0, 1.0)
-    u = a_up * alpha - a_dn * beta
-    v = np.concatenate([[0.0], np.cumsum(u) * dt])
-    x = np.concatenate([[0.0], np.cumsum(v[:-1] * dt + 0.5 * u * dt * dt)])
-    # The switching times are solved to ~1e-15 s; remove the last ulps so the landing is exact.
-    if abs(x[-1] - distance_m) > 1e-9 or abs(v[-1]) > 1e-9:
-        raise AssertionError(f"bang-coast-bang landing off by {x[-1] - distance_m:.3g} m")
-    x[-1] = distance_m if distance_m > 0 else 0.0
-    v[-1] = 0.0
-    return SwingX(x=x, v=v, a=np.concatenate([u, [0.0]]), t_ac=t1, t_de=tau)
+    return bang_coast_bang_batch(np.atleast_2d(a_up), np.atleast_2d(a_dn), [distance_m], dt)[0]
 
 
 def bang_coast_bang_batch(
     a_up: np.ndarray, a_dn: np.ndarray, distance_m: np.ndarray, dt: float
 ) -> list[SwingX]:
-    """:func:`bang_coast_bang` for m swings of equal length at once (rows of (m, n) bounds).
-
-    Same result as m separate calls, vectorised over the swings (the planner's hot path).
-    """
+    """:func:`bang_coast_bang` for m swings of equal length at once (rows of (m, n) bounds)."""
     a_up, a_dn = np.atleast_2d(a_up).astype(float), np.atleast_2d(a_dn).astype(float)
     d = np.atleast_1d(np.asarray(distance_m, dtype=float))
     _check_bounds(a_up, a_dn)
+    b = _BangRows(a_up, a_dn, dt)
     m, n = a_up.shape
-    rows = np.arange(m)[:, None]
-    k = np.arange(n)
-    w = n - k - 0.5
-    z = np.zeros((m, 1))
-    v_up = np.hstack([z, np.cumsum(a_up, axis=1)]) * dt
-    x_up = np.hstack([z, np.cumsum(a_up * w, axis=1)]) * dt * dt
-    v_dn = np.hstack([z, np.cumsum(a_dn[:, ::-1], axis=1)]) * dt
-    x_dn = np.hstack([z, np.cumsum((a_dn * w)[:, ::-1], axis=1)]) * dt * dt
-    # Row-wise inverse of the increasing v_dn: normalise each row to [0, 1] and offset by the row
-    # index so one global searchsorted serves every row.
-    scale = v_dn[:, -1:]
-    flat = (v_dn / scale + rows).ravel()
-
-    def lin(table: np.ndarray, s: np.ndarray) -> np.ndarray:  # uniform-grid interpolation
-        s = np.clip(s, 0.0, n)
-        i = np.minimum(s.astype(int), n - 1)
-        f = s - i
-        return table[rows, i] * (1 - f) + table[rows, i + 1] * f
-
-    def tau_of(t1: np.ndarray) -> np.ndarray:
-        v = np.minimum(lin(v_up, t1 / dt) / scale, 1.0)
-        q = v + rows
-        j = np.clip(np.searchsorted(flat, q.ravel()).reshape(q.shape) - rows * (n + 1), 1, n)
-        lo = flat[(rows * (n + 1) + j - 1)]
-        hi = flat[(rows * (n + 1) + j)]
-        f = np.where(hi > lo, (q - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
-        return (j - 1 + f) * dt
-
-    def dist(t1: np.ndarray) -> np.ndarray:
-        return lin(x_up, t1 / dt) - lin(x_dn, tau_of(t1) / dt)
-
-    T = n * dt
-    t1_max = _root_increasing_rows(lambda t1: t1 + tau_of(t1) - T, np.zeros(m), np.full(m, T))
-    d_max = dist(t1_max[:, None])[:, 0]
+    t1_max = b.t1_bang_bang()
+    d_max = b.distance(t1_max[:, None])[:, 0]
     if np.any(d > d_max * (1 + 1e-12)):
         i = int(np.argmax(d - d_max))
         raise InfeasibleGait(
@@ -250,14 +198,17 @@ def bang_coast_bang_batch(
             f"the swing of {n * dt:.4f} s is too short for this travel",
         )
     target = np.minimum(d, d_max)
-    t1 = _root_increasing_rows(lambda s: dist(s) - target[:, None], np.zeros(m), t1_max)
+    t1 = _root_increasing_rows(lambda s: b.distance(s) - target[:, None], np.zeros(m), t1_max)
     t1 = np.where(d <= 0, 0.0, t1)
-    tau = tau_of(t1[:, None])[:, 0]
+    tau = b.tau_of(t1[:, None])[:, 0]
+    k = np.arange(n)
     alpha = np.clip(t1[:, None] / dt - k, 0.0, 1.0)
     beta = np.clip(tau[:, None] / dt - (n - 1 - k), 0.0, 1.0)
     u = a_up * alpha - a_dn * beta
+    z = np.zeros((m, 1))
     v = np.hstack([z, np.cumsum(u, axis=1) * dt])
     x = np.hstack([z, np.cumsum(v[:, :-1] * dt + 0.5 * u * dt * dt, axis=1)])
+    # The switching times are exact to ~1e-15 s; remove the last ulps so the landing is exact.
     err = max(float(np.max(np.abs(x[:, -1] - np.maximum(d, 0)))), float(np.max(np.abs(v[:, -1]))))
     if err > 1e-9:
         raise AssertionError(f"bang-coast-bang landing off by {err:.3g}")
@@ -267,24 +218,6 @@ def bang_coast_bang_batch(
     return [
         SwingX(x=x[r], v=v[r], a=a_held[r], t_ac=float(t1[r]), t_de=float(tau[r])) for r in range(m)
     ]
-
-
-def _root_increasing_rows(f, lo: np.ndarray, hi: np.ndarray, levels: int = 4, pts: int = 65):
-    """Row-wise :func:`_root_increasing`: f maps (m, pts) abscissae to (m, pts) values."""
-    unit = np.linspace(0.0, 1.0, pts)
-    m = lo.size
-    r = np.arange(m)
-    ylo = yhi = None
-    for _ in range(levels):
-        x = lo[:, None] + (hi - lo)[:, None] * unit
-        y = f(x)
-        i = np.clip((y < 0).sum(axis=1), 1, pts - 1)
-        lo, hi = x[r, i - 1], x[r, i]
-        ylo, yhi = y[r, i - 1], y[r, i]
-    ylo = np.minimum(ylo, 0.0)
-    yhi = np.maximum(yhi, 0.0)
-    den = np.where(yhi > ylo, yhi - ylo, 1.0)
-    return lo - ylo * (hi - lo) / den
 
 
 def min_swing_time_constant(distance_m: float, acc_max: float) -> float:
