@@ -63,11 +63,12 @@ def run_case(
     kp: float | None = None,
     kv: float | None = None,
     progress: Callable[[float], None] | None = None,
+    planned: GaitPlan | None = None,
 ) -> CaseRun:
-    """Plan and simulate one case."""
+    """Plan (unless ``planned`` is given) and simulate one case."""
     from .sim import simulate
 
-    p = plan(cfg, case)
+    p = planned if planned is not None else plan(cfg, case)
     res = simulate(p, mu=mu, kp=kp, kv=kv, progress=progress)
     row = {"case": case, "swing_x": CASES[case][0], "zmp_compensation": CASES[case][1]}
     row.update({k: res.metrics.get(k) for k in METRIC_KEYS})
@@ -270,14 +271,15 @@ def run_cases(
         # same parameters for every case: the longer slip-free minimum of the two friction cases
         cycle = max(plan(cfg, c).summary["cycle_s"] for c in (1, 2))
         cfg = cfg.with_overrides({"gait.cycle": cycle})
+    plans = {c: plan(cfg, c) for c in CASES}  # an infeasible case fails here, before any output
     runs: list[CaseRun] = []
     bar = tqdm(total=4, desc="cases", unit="case", disable=not progress, leave=False)
     for c in CASES:
-        runs.append(run_case(cfg, c))
+        runs.append(run_case(cfg, c, planned=plans[c]))
         bar.update(1)
     bar.close()
     # Fig. 6: the paper measures the sole's moment with floor friction 2 (no slip), Cases 1, 3.
-    high_mu = {c: run_case(cfg, c, mu=2.0) for c in (1, 3)}
+    high_mu = {c: run_case(cfg, c, mu=2.0, planned=plans[c]) for c in (1, 3)}
     robust_rows = robust_summary = None
     if robust:
         bar = tqdm(

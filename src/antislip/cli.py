@@ -211,15 +211,19 @@ def cmd_fastest(args: argparse.Namespace) -> int:
     cfg = _load(args)
     from tqdm import tqdm
 
-    bar = tqdm(
-        total=cfg.fastest.max_evaluations,
-        desc="fastest",
-        unit="plan",
-        leave=False,
-        disable=args.quiet,
-    )
-    res = fastest_gait(cfg, progress=lambda i, rec: bar.update(1))
-    bar.close()
+    bars: list = []  # created at the first evaluation, after the input has been validated
+
+    def tick(i: int, rec: dict) -> None:
+        if not bars:
+            bars.append(tqdm(total=cfg.fastest.max_evaluations, desc="fastest", unit="plan",
+                             leave=False, disable=args.quiet))
+        bars[0].update(1)
+
+    try:
+        res = fastest_gait(cfg, progress=tick)
+    finally:
+        for b in bars:
+            b.close()
     out = Path(args.out)
     path = res.write_yaml(out / "fastest.yaml")
     from .io import write_json
