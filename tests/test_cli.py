@@ -71,3 +71,19 @@ def test_argparse_errors_are_one_line(capsys):
         main(["plan"])
     assert ei.value.code == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_model_command_writes_loadable_mjcf(tmp_path, capsys):
+    import mujoco
+
+    out = tmp_path / "robot.xml"
+    assert main(["model", "--out", str(out)]) == 0
+    m = mujoco.MjModel.from_xml_path(str(out))
+    assert m.nu == 12 and "mujoco.viewer" in capsys.readouterr().out
+
+
+def test_limits_reports_the_multibody_minimum(capsys):
+    assert main(["limits", "--json", "--set", "planner.model=multibody"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["step_cycle_min_multibody_s"] > d["step_cycle_min_s"]
+    assert d["speed_max_multibody_kmh"] < d["speed_max_kmh"]
