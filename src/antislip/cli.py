@@ -91,7 +91,7 @@ def _print_plan_summary(plan) -> None:
         f"{s['samples']} samples\n"
         f"  pendulum preview error max x/y: {s['preview_err_max_m'][0] * 1e3:.2f} / "
         f"{s['preview_err_max_m'][1] * 1e3:.2f} mm\n"
-        f"  three-mass ZMP vs reference (single support) max x/y: "
+        f"  {s['model'].replace('_', '-')} ZMP vs reference (single support) max x/y: "
         f"{s['zmp_model_err_max_m'][0] * 1e3:.2f} / {s['zmp_model_err_max_m'][1] * 1e3:.2f} mm, "
         f"RMS {s['zmp_model_err_rms_m'][0] * 1e3:.2f} / "
         f"{s['zmp_model_err_rms_m'][1] * 1e3:.2f} mm\n"
