@@ -9,7 +9,8 @@ from antislip.cli import main
 
 
 def test_limits_json_reproduces_the_paper(capsys):
-    assert main(["limits", "--json", "--set", "gait.step_height=0"]) == 0
+    args = ["limits", "--json", "--set", "gait.step_height=0", "--set", "gait.landing_time=0"]
+    assert main(args) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["step_cycle_min_s"] == pytest.approx(0.528, rel=0.005)
     assert d["speed_max_kmh"] == pytest.approx(3.0, rel=0.005)
@@ -56,6 +57,12 @@ def test_plan_writes_npz_json_and_plots(tmp_path, capsys):
         (["plan", "--out", "X", "--case", "9"], "--case"),
         (["plan", "--out", "X", "--set", "gait.cycle=0.45"], "minimum slip-free cycle"),
         (["limits", "--config", "/nonexistent.yaml"], "file not found"),
+        (["simulate", "--out", "X", "--set", "sim.push.duration=-1"], "sim.push.duration"),
+        (["simulate", "--out", "X", "--set", "sim.latency_steps=0.5"], "whole number"),
+        (["simulate", "--out", "X", "--set", "sim.model_error.mass_scale=0"], "must be > 0"),
+        (["simulate", "--out", "X", "--set", "sim.noise.gyro_rad_s=-1"], "must be >= 0"),
+        (["cases", "--out", "X", "--control", "closed"], "--control"),
+        (["faults", "--out", "X", "--strides", "0"], "--strides"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(argv, needle, capsys, tmp_path, monkeypatch):
@@ -87,3 +94,15 @@ def test_limits_reports_the_multibody_minimum(capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["step_cycle_min_multibody_s"] > d["step_cycle_min_s"]
     assert d["speed_max_multibody_kmh"] < d["speed_max_kmh"]
+
+
+def test_simulate_command_in_both_loops(tmp_path, capsys):
+    for loop in ("stabilized", "open_loop"):
+        out = tmp_path / loop
+        argv = ["simulate", "--out", str(out), "--control", loop, "--quiet", "--set",
+                "gait.steps=1", "--set", "planner.t_end_stand=0.2"]  # fmt: skip
+        assert main(argv) == 0
+        m = json.loads((out / "metrics.json").read_text())
+        assert m["control"] == loop and m["completed"] is True
+        printed = capsys.readouterr().out
+        assert "completed 1 of 1 strides" in printed and "foot slip total" in printed

@@ -14,7 +14,10 @@ def test_defaults_reproduce_table_1():
     assert cfg.robot.mass.shank_foot == 10.0
     assert cfg.robot.m_pend == 50.0 and cfg.robot.m_total == 70.0
     assert cfg.robot.com_height == 0.7
-    assert (cfg.gait.step_length, cfg.gait.steps, cfg.gait.cycle) == (0.44, 6, 0.528)
+    assert (cfg.gait.step_length, cfg.gait.steps) == (0.44, 6)
+    # the cycle is the slip-free minimum with the landing phase (0.5667 s); the paper's 0.528 s
+    # is that of its flat swing without one (tests/test_limits.py)
+    assert cfg.gait.cycle == "min" and cfg.gait.landing_time == 0.04
     assert cfg.gait.double_support_ratio == 0.1
     assert (cfg.ground.mu_static, cfg.ground.mu_design) == (0.75, 0.5)
     assert (cfg.robot.sole.length, cfg.robot.sole.width, cfg.gait.step_width) == (0.25, 0.15, 0.172)
@@ -52,7 +55,7 @@ def test_trunk_com_puts_pendulum_at_com_height():
 def test_overrides_and_yaml_file(tmp_path):
     f = tmp_path / "c.yaml"
     f.write_text("gait:\n  step_length: 0.3\nground:\n  mu_static: 0.9\n")
-    cfg = load_config(f, {"gait.step_height": 0})
+    cfg = load_config(f, {"gait.step_height": 0, "gait.landing_time": 0})
     assert cfg.gait.step_length == 0.3 and cfg.ground.mu_static == 0.9
     assert cfg.gait.step_height == 0.0
     assert load_config(overrides={"gait.cycle": "min"}).gait.cycle == "min"
@@ -85,11 +88,44 @@ def test_roundtrip_of_resolved_config(tmp_path):
         ("ground.mu_design", 0.9, "mu_static"),
         ("planner.t_stand", 1.0, "preview_horizon"),
         ("robot.geometry.hip_height", 0.9, "knees bent"),
+        # the closed loop, actuators and faults (issue 8)
+        ("sim.control", "closed", "stabilized | open_loop"),
+        ("sim.state", "magic", "estimated | ground_truth"),
+        ("sim.push.duration", -0.1, ">= 0"),
+        ("sim.push.time", -1.0, ">= 0"),
+        ("sim.push.force", [1.0, 2.0], "3 numbers"),
+        ("sim.push.force", [0.0, 0.0, 0.0], "non-zero"),  # with a duration, below
+        ("sim.model_error.mass_scale", 0.0, "> 0"),
+        ("sim.model_error.mass_scale", -2.0, "> 0"),
+        ("sim.model_error.mass_scale", 50.0, "(0, 10]"),
+        ("sim.latency_steps", 1.5, "whole number"),
+        ("sim.latency_steps", -1, ">= 0"),
+        ("sim.noise.imu_rad", -0.1, ">= 0"),
+        ("sim.noise.force_n", -5.0, ">= 0"),
+        ("sim.noise.seed", 0.5, "whole number"),
+        ("sim.floor_change.mu_static", 0.6, "set both"),
+        ("sim.floor_change.time", -1.0, ">= 0"),
+        ("sim.stabilizer.dcm_gain", -1.0, ">= 0"),
+        ("sim.stabilizer.cop_admittance", [0.1], "2 numbers"),
+        ("sim.timestep", 0.002, "planner.dt"),
+        ("robot.actuators.torque_limit_nm.knee", 0.0, "> 0"),
+        ("robot.actuators.velocity_limit_rad_s.hip_pitch", -8.0, "> 0"),
+        ("robot.actuators.position_limit_rad.knee", [1.0, 0.5], "lower must be < upper"),
+        ("robot.actuators.position_limit_rad.knee", 1.0, "[lower, upper]"),
+        ("gait.landing_clearance", 0.2, "step_height"),
+        ("gait.landing_clearance", 0.0, "> 0 with gait.landing_time"),
+        ("gait.landing_time", -0.01, ">= 0"),
+        ("gait.landing_time", 0.3, "half the single-support"),
     ],
 )
 def test_invalid_values_name_key_value_rule(key, value, rule):
+    ov = {key: value}
+    if key == "sim.push.force" and not any(value if isinstance(value, list) else [1]):
+        ov["sim.push.duration"] = 0.2
+    if key == "gait.landing_time" and value > 0:
+        ov["gait.cycle"] = 0.6
     with pytest.raises(ConfigError) as ei:
-        load_config(overrides={key: value})
+        load_config(overrides=ov)
     msg = str(ei.value)
     assert "\n" not in msg
     assert key.split(".")[0] in msg and rule in msg
@@ -122,3 +158,40 @@ def test_parse_set_option():
     assert parse_set_option("gait.cycle=min") == ("gait.cycle", "min")
     with pytest.raises(ConfigError):
         parse_set_option("gait.step_height")
+
+
+def test_a_moved_key_says_where_it_went():
+    with pytest.raises(ConfigError, match="moved to robot.actuators.velocity_limit_rad_s"):
+        load_config(overrides={"fastest.joint_velocity_max": 8.0})
+
+
+def test_faults_and_actuators_accept_valid_values():
+    cfg = load_config(
+        overrides={
+            "sim.push.force": [40, 0, 0],
+            "sim.push.duration": 0.2,
+            "sim.push.time": 5.0,
+            "sim.floor_change.time": 6.0,
+            "sim.floor_change.mu_static": 0.6,
+            "sim.model_error.mass_scale": 1.1,
+            "sim.noise.imu_rad": 0.0035,
+            "sim.latency_steps": 2,
+            "robot.actuators.torque_limit_nm.knee": 400,
+        }
+    )
+    assert cfg.sim.push.force == (40.0, 0.0, 0.0) and cfg.sim.latency_steps == 2
+    assert cfg.robot.actuators.per_joint("torque_limit_nm")[3] == 400.0
+    assert cfg.robot.actuators.per_joint("torque_limit_nm")[9] == 400.0  # both legs
+    assert len(cfg.robot.actuators.per_joint("position_limit_rad")) == 12
+    # defaults: faults off, the closed loop on
+    d = load_config()
+    assert d.sim.control == "stabilized" and d.sim.state == "estimated"
+    assert d.sim.push.duration == 0 and d.sim.floor_change.time is None
+    assert d.sim.model_error.mass_scale == 1.0 and d.sim.latency_steps == 0
+
+
+def test_set_option_reads_exponent_numbers():
+    assert parse_set_option("sim.stabilizer.force_admittance=1e-4") == (
+        "sim.stabilizer.force_admittance",
+        1e-4,
+    )

@@ -100,7 +100,13 @@ def test_force_matches_multibody(compared):
 
 
 def test_pads_effect_is_small(compared):
-    p, inv, _ = compared
+    """The pads' 0.1 kg moves the ZMP by < 1 mm and the yaw moment by < 1 %. Measured on the
+    paper's swing (no landing phase): the landing phase brakes the foot's descent at up to
+    32 m/s^2, and the pads then move the ZMP by up to 1.4 mm for those 30 ms."""
+    p0, _, _ = compared
+    cfg = p0.config.with_overrides({"gait.landing_time": 0, "gait.cycle": 0.528})
+    p = plan(cfg, case=p0.case)
+    inv = inverse_dynamics(p, include_pads=False)
     with_pads = inverse_dynamics(p, include_pads=True)
     ss = p.support != DOUBLE
     assert np.mean(with_pads.force[:, 2] - inv.force[:, 2]) == pytest.approx(0.1 * 9.81, rel=0.01)

@@ -7,8 +7,20 @@ import pytest
 from antislip import ConfigError
 from antislip.legmass import leg_mass_study
 
-COLS = ["run_id", "task", "case", "robot.mass.trunk", "robot.mass.thigh", "robot.mass.shank_foot",
-        "gait.swing_x", "status", "speed_kmh", "active_constraints", "max_abs_yaw_deg", "fell"]
+COLS = [
+    "run_id",
+    "task",
+    "case",
+    "robot.mass.trunk",
+    "robot.mass.thigh",
+    "robot.mass.shank_foot",
+    "gait.swing_x",
+    "status",
+    "speed_kmh",
+    "active_constraints",
+    "max_abs_yaw_deg",
+    "fell",
+]
 
 
 def _write(path, speeds):
@@ -18,22 +30,49 @@ def _write(path, speeds):
         w.writeheader()
         for i, (share, (vf, vq, binds)) in enumerate(speeds.items()):
             leg = share * 70
-            base = {"robot.mass.trunk": 70 - 2 * leg, "robot.mass.thigh": leg / 2,
-                    "robot.mass.shank_foot": leg / 2, "status": "ok", "fell": "False",
-                    "case": ""}
+            base = {
+                "robot.mass.trunk": 70 - 2 * leg,
+                "robot.mass.thigh": leg / 2,
+                "robot.mass.shank_foot": leg / 2,
+                "status": "ok",
+                "fell": "False",
+                "case": "",
+            }
             for sw, v in (("friction", vf), ("quartic", vq)):
                 act = "yaw friction (the cycle is the slip-free minimum)" if binds else "joint"
-                w.writerow({**base, "run_id": f"f{i}{sw}", "task": "fastest", "gait.swing_x": sw,
-                            "speed_kmh": v, "active_constraints": act,
-                            "max_abs_yaw_deg": 0.1})
-                w.writerow({**base, "run_id": f"s{i}{sw}", "task": "simulate",
-                            "gait.swing_x": sw, "speed_kmh": 2.7,
-                            "max_abs_yaw_deg": 0.2 if sw == "friction" else 1.5})
+                w.writerow(
+                    {
+                        **base,
+                        "run_id": f"f{i}{sw}",
+                        "task": "fastest",
+                        "gait.swing_x": sw,
+                        "speed_kmh": v,
+                        "active_constraints": act,
+                        "max_abs_yaw_deg": 0.1,
+                    }
+                )
+                w.writerow(
+                    {
+                        **base,
+                        "run_id": f"s{i}{sw}",
+                        "task": "simulate",
+                        "gait.swing_x": sw,
+                        "speed_kmh": 2.7,
+                        "max_abs_yaw_deg": 0.2 if sw == "friction" else 1.5,
+                    }
+                )
 
 
 def test_claim_holds_when_the_advantage_appears_above_one_sixth(tmp_path):
-    _write(tmp_path / "results.csv", {0.1: (5.0, 5.0, False), 0.14: (4.8, 4.78, False),
-                                      0.2: (4.4, 3.6, True), 0.29: (3.7, 3.0, True)})
+    _write(
+        tmp_path / "results.csv",
+        {
+            0.1: (5.0, 5.0, False),
+            0.14: (4.8, 4.78, False),
+            0.2: (4.4, 3.6, True),
+            0.29: (3.7, 3.0, True),
+        },
+    )
     res = leg_mass_study(tmp_path)
     assert res["claim_holds"] is True and "holds" in res["conclusion"]
     assert res["plot"].stat().st_size > 5000

@@ -165,17 +165,33 @@ def test_joint_and_actuator_order_and_servo_settings():
 
 
 def test_servo_force_law():
-    """tau = kp (u - q) - kv qdot for the position actuators."""
+    """tau = kp (u - q) - kv qdot for the position actuators, below the torque limit."""
     cfg = _cfg()
     m = build_model(cfg)
     d = mujoco.MjData(m)
     d.qpos[3] = 1.0
     j = m.joint("left_knee")
     d.qpos[m.jnt_qposadr[j.id]] = 0.3
-    d.qvel[m.jnt_dofadr[j.id]] = -0.7
-    d.ctrl[3] = 0.5
+    d.qvel[m.jnt_dofadr[j.id]] = -0.07
+    d.ctrl[3] = 0.302
     mujoco.mj_forward(m, d)
-    assert d.actuator_force[3] == pytest.approx(cfg.sim.kp * (0.5 - 0.3) + cfg.sim.kv * 0.7)
+    tau = cfg.sim.kp * (0.302 - 0.3) + cfg.sim.kv * 0.07
+    assert tau < cfg.robot.actuators.torque_limit_nm.knee
+    assert d.actuator_force[3] == pytest.approx(tau)
+
+
+def test_servo_saturates_at_the_torque_limit_and_joints_are_limited():
+    cfg = _cfg()
+    m = build_model(cfg)
+    d = mujoco.MjData(m)
+    d.qpos[3] = 1.0
+    j = m.joint("left_knee")
+    d.qpos[m.jnt_qposadr[j.id]] = 0.3
+    d.ctrl[3] = 0.5  # kp * 0.2 = 8000 N*m asked
+    mujoco.mj_forward(m, d)
+    assert d.actuator_force[3] == pytest.approx(cfg.robot.actuators.torque_limit_nm.knee)
+    lo, hi = cfg.robot.actuators.position_limit_rad.knee
+    assert m.jnt_limited[j.id] and tuple(m.jnt_range[j.id]) == (lo, hi)
 
 
 def test_sensors_and_friction_override():

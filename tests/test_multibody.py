@@ -101,7 +101,12 @@ def test_multibody_at_the_paper_cycle_is_infeasible_and_says_so():
     from antislip import InfeasibleGait
 
     cfg = load_config(
-        overrides={"robot.mass_distribution": "distributed", "planner.model": "multibody"}
+        overrides={
+            "robot.mass_distribution": "distributed",
+            "planner.model": "multibody",
+            "gait.cycle": 0.528,
+            "gait.landing_time": 0.0,
+        }
     )
     with pytest.raises(InfeasibleGait, match="swing|T_fcri"):
         plan(cfg, case=1)

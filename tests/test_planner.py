@@ -130,8 +130,9 @@ def test_unreachable_step_names_time_and_distance():
     mu=st.floats(0.3, 0.7),
     shank=st.floats(4.0, 14.0),
     height=st.floats(0.0, 0.06),
+    landing=st.sampled_from([0.0, 0.03]),
 )
-def test_property_fastest_friction_plan_keeps_the_limit(step, width, mu, shank, height):
+def test_property_fastest_friction_plan_keeps_the_limit(step, width, mu, shank, height, landing):
     """For any robot / floor, the friction-constrained plan at its minimum cycle keeps
     |M_z^pend + M_z^swg| ≤ T_fcri at every sample."""
     cfg = load_config(
@@ -142,6 +143,7 @@ def test_property_fastest_friction_plan_keeps_the_limit(step, width, mu, shank, 
             "ground.mu_static": 0.8,
             "robot.mass.shank_foot": shank,
             "gait.step_height": height,
+            "gait.landing_time": landing if height >= 0.005 else 0.0,
             "gait.cycle": "min",
             "gait.steps": 3,
             "robot.geometry.hip_width": width,

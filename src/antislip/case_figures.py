@@ -1,4 +1,6 @@
-"""Figures of the four-case study (the paper's Figs. 4-7) and the optional video."""
+"""Figures of the four-case study (the paper's Figs. 4-7), the slip-against-friction curve and
+the optional MP4 video. Plan arrays are read at each simulated step's ``plan_index`` (a
+stabilized run can wait at a lift-off, so steps and plan samples need not coincide)."""
 
 from __future__ import annotations
 
@@ -19,6 +21,7 @@ __all__ = [
     "fig5_zmp",
     "fig6_sole_moment",
     "fig7_yaw",
+    "fig_slip_vs_friction",
     "write_video",
     "render_available",
 ]
@@ -32,10 +35,10 @@ def _save(fig, path: Path) -> Path:
 
 def _support_bounds(run, axis: int) -> tuple[np.ndarray, np.ndarray]:
     p, s = run.plan, run.sim
-    n = s.t.size
+    j = s.plan_index
     half = (p.config.robot.sole.length if axis == 0 else p.config.robot.sole.width) / 2
-    sup = p.support[:n]
-    ank = np.where((sup == LEFT)[:, None], p.ankle_left[:n], p.ankle_right[:n])[:, axis]
+    sup = p.support[j]
+    ank = np.where((sup == LEFT)[:, None], p.ankle_left[j], p.ankle_right[j])[:, axis]
     ank = np.where(sup == DOUBLE, np.nan, ank)
     return ank - half, ank + half
 
@@ -44,7 +47,7 @@ def _multibody_zmp(run) -> np.ndarray:
     from .multibody import whole_body
 
     p = run.plan
-    return whole_body(p.config, p.pelvis, p.q, p.dt).zmp
+    return whole_body(p.config, p.pelvis, p.q, p.dt).zmp[run.sim.plan_index]
 
 
 def _multibody_mz(run) -> np.ndarray:
@@ -53,9 +56,14 @@ def _multibody_mz(run) -> np.ndarray:
 
     p = run.plan
     pos = np.stack([p.ankle_left, p.ankle_right])
-    return whole_body(p.config, p.pelvis, p.q, p.dt).moment_about(_support_point(p.timeline, pos))[
-        :, 2
-    ]
+    mz = whole_body(p.config, p.pelvis, p.q, p.dt).moment_about(_support_point(p.timeline, pos))
+    return mz[run.sim.plan_index, 2]
+
+
+def _title(run) -> str:
+    s = run.sim
+    end = " (fell)" if s.fell else "" if s.completed else " (ended early)"
+    return f"Case {run.case}, {run.control.replace('_', ' ')}{end}"
 
 
 def fig5_zmp(runs: list, path: Path) -> Path:
@@ -70,16 +78,15 @@ def fig5_zmp(runs: list, path: Path) -> Path:
             ax.plot(s.t, lo, "k:", lw=0.8, label="sole boundary")
             ax.plot(s.t, hi, "k:", lw=0.8)
             ax.plot(s.t, s.zmp_ref[:, i], "k", lw=0.8, label="reference ZMP")
-            n = s.t.size
-            pred3 = run.plan.zmp_three_mass
-            ax.plot(s.t, pred3[:n, i], "C0--", lw=0.7, label="planned, three-mass model")
+            pred3 = run.plan.zmp_three_mass[s.plan_index]
+            ax.plot(s.t, pred3[:, i], "C0--", lw=0.7, label="planned, three-mass model")
             ax.plot(
-                s.t, _multibody_zmp(run)[:n, i], "C2--", lw=0.7, label="planned, multibody model"
+                s.t, _multibody_zmp(run)[:, i], "C2--", lw=0.7, label="planned, multibody model"
             )
             ax.plot(s.t, s.zmp_measured[:, i], "C3", lw=0.8, label="measured ZMP (F/T)")
             ax.set_ylabel(f"{name} [m]")
             ax.set_xlim(1.5, s.t[-1])
-        axs[0, j].set_title(f"Case {run.case}" + (" (fell)" if s.fell else ""))
+        axs[0, j].set_title(_title(run))
         axs[-1, j].set_xlabel("t [s]")
     axs[0, 0].legend(fontsize=7)
     return _save(fig, path)
@@ -88,7 +95,7 @@ def fig5_zmp(runs: list, path: Path) -> Path:
 def fig6_sole_moment(runs_mu2: dict[int, Any], path: Path) -> Path:
     """Fig. 6: sole yaw moment in single support (floor friction 2) vs the μ_s = 0.75 band."""
     fig, axs = plt.subplots(len(runs_mu2), 1, figsize=(9, 3.2 * len(runs_mu2)), squeeze=False)
-    for ax, (case, run) in zip(axs[:, 0], runs_mu2.items()):
+    for ax, run in zip(axs[:, 0], runs_mu2.values()):
         s = run.sim
         mu_floor = float(s.metrics.get("mu", 2.0))
         mu_s = run.plan.config.ground.mu_static
@@ -98,24 +105,23 @@ def fig6_sole_moment(runs_mu2: dict[int, Any], path: Path) -> Path:
             s.t, -band, band, color="C2", alpha=0.25, label=f"permissible (μ_s = {mu_s:g})"
         )
         ax.plot(s.t, np.where(ss, s.sole_mz, np.nan), "C3", lw=0.8, label="sole yaw moment")
-        n = s.t.size
         ax.plot(
             s.t,
-            np.where(ss, run.plan.mz_three_mass[:n], np.nan),
+            np.where(ss, run.plan.mz_three_mass[s.plan_index], np.nan),
             "C0--",
             lw=0.6,
             label="planned, three-mass (Eq. 9)",
         )
         ax.plot(
             s.t,
-            np.where(ss, _multibody_mz(run)[:n], np.nan),
+            np.where(ss, _multibody_mz(run), np.nan),
             "k--",
             lw=0.6,
             label="planned, multibody",
         )
         over = np.mean(np.abs(s.sole_mz[ss]) > band[ss]) if ss.any() else float("nan")
         ax.set_title(
-            f"Case {case}, floor μ = {mu_floor:g}: {100 * over:.1f} % of single support "
+            f"{_title(run)}, floor μ = {mu_floor:g}: {100 * over:.1f} % of single support "
             "outside the band"
         )
         ax.set_ylabel("M_z [N·m]")
@@ -131,11 +137,41 @@ def fig7_yaw(runs: list, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(9, 4))
     for run in runs:
         s = run.sim
-        ax.plot(s.t, s.yaw_deg, lw=1, label=f"Case {run.case}" + (" (fell)" if s.fell else ""))
+        end = " (fell)" if s.fell else "" if s.completed else " (ended early)"
+        ax.plot(s.t, s.yaw_deg, lw=1, label=f"Case {run.case}{end}")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("yaw [deg]")
-    ax.set_title("Yaw angle of the robot (IMU)")
+    loop = runs[0].control.replace("_", " ") if runs else ""
+    ax.set_title(f"Yaw angle of the robot (IMU), {loop}")
     ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def fig_slip_vs_friction(rows: list[dict[str, Any]], path: Path) -> Path:
+    """Total foot slip against the floor's static friction, the four cases in each loop
+    (a walk that did not complete is drawn as an open marker)."""
+    controls = list(dict.fromkeys(r["control"] for r in rows))
+    fig, axs = plt.subplots(1, len(controls), figsize=(6 * len(controls), 4.2), squeeze=False)
+    top = max([r["total_foot_yaw_slip_deg"] or 0.0 for r in rows] + [1e-3])
+    for ax, ctrl in zip(axs[0], controls):
+        for c in (1, 2, 3, 4):
+            rs = sorted(
+                (r for r in rows if r["control"] == ctrl and r["case"] == c),
+                key=lambda r: r["mu"],
+            )
+            mu = np.array([r["mu"] for r in rs])
+            sl = np.array([r.get("total_foot_yaw_slip_deg") or np.nan for r in rs], dtype=float)
+            ok = np.array([bool(r.get("completed")) and not r.get("fell") for r in rs])
+            (ln,) = ax.plot(mu, sl, "-o", ms=4, label=f"Case {c}")
+            ax.plot(mu[~ok], sl[~ok], "o", ms=8, mfc="none", mec=ln.get_color())
+        ax.set_yscale("log")
+        ax.set_ylim(1e-3, top * 2)
+        ax.set_xlabel("floor static friction μ_s")
+        ax.set_ylabel("total foot yaw slip [deg]")
+        ax.set_title(ctrl.replace("_", " ") + " (open marker: did not complete)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
     return _save(fig, path)
 
 
@@ -191,7 +227,7 @@ def _frames(run, times: np.ndarray, width: int = 480, height: int = 360) -> list
     free = next(j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE)
     frames = []
     for t in times:
-        k = int(np.clip(np.searchsorted(s.t, t), 0, s.t.size - 1))
+        k = int(np.clip(np.searchsorted(s.t, t), 0, s.t.size - 1))  # a simulated step
         data.qpos[:] = model.qpos0
         adr = model.jnt_qposadr[free]
         data.qpos[adr : adr + 3] = s.base_pos[k]
@@ -226,25 +262,33 @@ def fig4_snapshots(run, path: Path, n: int = 8) -> Path | None:
 
 
 def write_video(run, path: Path, fps: int = 30) -> Path | None:
-    """An animated GIF of the walk (MP4 needs ffmpeg; GIF needs only Pillow)."""
+    """An MP4 (H.264) of the walk, encoded by ffmpeg through ``imageio-ffmpeg`` (whose wheel
+    ships the ffmpeg binary). Skipped, with a message, when there is no GL backend."""
     why = render_available()
     if why:
         print(f"video skipped: no offscreen GL backend ({why}); try MUJOCO_GL=egl or osmesa")
         return None
-    from PIL import Image
+    import imageio_ffmpeg
 
     times = np.arange(1.5, run.sim.t[-1], 1.0 / fps)
-    frames = [Image.fromarray(f) for f in _frames(run, times)]
-    path = path.with_suffix(".gif")
-    atomic_write(
-        path,
-        lambda p: frames[0].save(
-            p,
-            format="GIF",
-            save_all=True,
-            append_images=frames[1:],
-            duration=int(1000 / fps),
-            loop=0,
-        ),
-    )
+    frames = _frames(run, times)
+    h, w = frames[0].shape[:2]
+    path = path.with_suffix(".mp4")
+
+    def encode(p: Path) -> None:
+        gen = imageio_ffmpeg.write_frames(
+            str(p),
+            (w, h),
+            fps=fps,
+            codec="libx264",
+            pix_fmt_out="yuv420p",
+            macro_block_size=8,
+            output_params=["-f", "mp4"],
+        )
+        gen.send(None)
+        for f in frames:
+            gen.send(np.ascontiguousarray(f))
+        gen.close()
+
+    atomic_write(path, encode)
     return path

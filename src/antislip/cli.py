@@ -1,4 +1,4 @@
-"""Command-line interface: ``antislip config|limits|plan|model|simulate|cases|demo ...``.
+"""Command-line interface: ``antislip config|limits|plan|model|simulate|cases|faults|demo ...``.
 
 Every :class:`~antislip.errors.AntislipError` (bad config, infeasible gait, unreachable pose)
 becomes one line on stderr and exit code 2 — never a traceback, never a partial output file.
@@ -137,16 +137,29 @@ def _sim_progress(desc: str, enabled: bool):
 
 
 def _print_sim_metrics(m: dict) -> None:
-    def f(k: str, scale: float = 1.0, unit: str = "") -> str:
+    def f(k: str, scale: float = 1.0, unit: str = "", digits: int = 3) -> str:
         v = m.get(k)
-        return "—" if v is None else f"{v * scale:.3f}{unit}"
+        return "—" if v is None else f"{v * scale:.{digits}f}{unit}"
 
+    if m.get("completed"):
+        walked = f"completed {m.get('strides_completed')} of {m.get('strides_planned')} strides"
+    elif m.get("fell"):
+        walked = (
+            f"FELL at t = {f('fall_time_s', unit=' s', digits=2)} after "
+            f"{m.get('strides_completed')} of {m.get('strides_planned')} strides"
+        )
+    else:
+        walked = f"ENDED EARLY ({m.get('instability')})"
     print(
-        f"  fell: {m.get('fell')}, max |yaw| {f('max_abs_yaw_deg', unit='°')}, final yaw "
-        f"{f('final_yaw_deg', unit='°')}, ZMP error max/RMS {f('max_zmp_error_m', 1e3)}/"
-        f"{f('rms_zmp_error_m', 1e3)} mm, min ZMP margin {f('min_zmp_margin_m', 1e3)} mm, "
-        f"foot slip {f('max_foot_yaw_slip_deg', unit='°')}, distance {f('distance_m', unit=' m')}"
-        f", {f('realtime_factor', unit='x')} real time"
+        f"  {m.get('control', '').replace('_', ' ')}: {walked}\n"
+        f"  yaw max |{f('max_abs_yaw_deg', unit='°')}|, final {f('final_yaw_deg', unit='°')}; "
+        f"foot slip total {f('total_foot_yaw_slip_deg', unit='°')}, largest stance "
+        f"{f('max_stance_foot_yaw_slip_deg', unit='°')}\n"
+        f"  CoP margin min {f('min_cop_edge_margin_m', 1e3, ' mm', 1)}; ZMP error max/RMS "
+        f"{f('max_zmp_error_m', 1e3, '', 1)}/{f('rms_zmp_error_m', 1e3, ' mm', 1)}; "
+        f"torque saturation {f('torque_saturation_max_frac', 100, ' %', 2)}; "
+        f"distance {f('distance_m', unit=' m', digits=2)}; "
+        f"{f('realtime_factor', unit='x', digits=2)} real time"
     )
 
 
@@ -155,6 +168,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .sim import simulate
 
     cfg = _load(args)
+    if args.control is not None:
+        cfg = cfg.with_overrides({"sim.control": args.control})
     p = plan(cfg, args.case)
     bar, cb = _sim_progress("simulate", not args.quiet)
     res = simulate(p, progress=cb)
@@ -165,20 +180,81 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _controls(value: str) -> tuple[str, ...]:
+    if value == "both":
+        return ("stabilized", "open_loop")
+    if value in ("stabilized", "open_loop"):
+        return (value,)
+    raise ConfigError("--control", value, "must be stabilized, open_loop or both")
+
+
+def _stage_bars(enabled: bool):
+    """One tqdm bar per study stage; returns (callback, close)."""
+    from tqdm import tqdm
+
+    bars: dict[str, Any] = {}
+
+    def cb(stage: str, done: int, total: int) -> None:
+        if stage not in bars:
+            bars[stage] = tqdm(
+                total=total, desc=stage, unit="run", disable=not enabled, leave=False
+            )
+        bars[stage].update(done - bars[stage].n)
+
+    def close() -> None:
+        for b in bars.values():
+            b.close()
+
+    return cb, close
+
+
 def cmd_cases(args: argparse.Namespace) -> int:
     from .cases import cases_markdown, run_cases
 
     cfg = _load(args)
-    runs, robust = run_cases(
-        cfg,
-        args.out,
-        video=args.video,
-        robust=args.robustness,
-        progress=not args.quiet,
-        workers=args.workers,
-    )
+    controls = _controls(args.control)
+    if args.workers < 1:
+        raise ConfigError("--workers", args.workers, "must be >= 1")
+    cb, close = _stage_bars(not args.quiet)
+    try:
+        runs, robust = run_cases(
+            cfg,
+            args.out,
+            controls=controls,
+            video=args.video,
+            robust=args.robustness,
+            workers=args.workers,
+            progress=cb,
+        )
+    finally:
+        close()
     print(cases_markdown([r.row for r in runs], robust), end="")
     print(f"wrote {Path(args.out)}/cases.md, cases.csv, cases.json and the figures")
+    return 0
+
+
+def cmd_faults(args: argparse.Namespace) -> int:
+    from .faults import fault_study, faults_markdown
+
+    cfg = _load(args)
+    if args.workers < 1:
+        raise ConfigError("--workers", args.workers, "must be >= 1")
+    if args.strides < 1:
+        raise ConfigError("--strides", args.strides, "must be >= 1")
+    cb, close = _stage_bars(not args.quiet)
+    try:
+        rows = fault_study(
+            cfg,
+            args.out,
+            controls=_controls(args.control),
+            strides=args.strides,
+            workers=args.workers,
+            progress=cb,
+        )
+    finally:
+        close()
+    print(faults_markdown(rows), end="")
+    print(f"wrote {Path(args.out)}/faults.md and faults.json")
     return 0
 
 
@@ -199,7 +275,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
     res.save(out / "sim-case1")
     print("simulated case 1:")
     _print_sim_metrics(res.metrics)
-    runs, robust = run_cases(cfg, out / "cases", video=False, robust=False, progress=True)
+    cb2, close = _stage_bars(True)
+    try:
+        runs, robust = run_cases(cfg, out / "cases", controls=("stabilized", "open_loop"),
+                                 video=False, robust=False, progress=cb2)  # fmt: skip
+    finally:
+        close()
     print(cases_markdown([r.row for r in runs], robust), end="")
     print(f"outputs in {out}/ (plan-case1, sim-case1, cases)")
     return 0
@@ -215,8 +296,15 @@ def cmd_fastest(args: argparse.Namespace) -> int:
 
     def tick(i: int, rec: dict) -> None:
         if not bars:
-            bars.append(tqdm(total=cfg.fastest.max_evaluations, desc="fastest", unit="plan",
-                             leave=False, disable=args.quiet))
+            bars.append(
+                tqdm(
+                    total=cfg.fastest.max_evaluations,
+                    desc="fastest",
+                    unit="plan",
+                    leave=False,
+                    disable=args.quiet,
+                )
+            )
         bars[0].update(1)
 
     try:
@@ -308,6 +396,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="plan and simulate one case in MuJoCo")
     _add_config_args(p)
     p.add_argument("--case", type=str, default="1", help="paper case 1-4 (default 1)")
+    p.add_argument(
+        "--control",
+        choices=("stabilized", "open_loop"),
+        default=None,
+        help="closed loop (stabilizer) or the paper's open-loop replay (default: sim.control)",
+    )
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_simulate)
@@ -315,15 +409,32 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("cases", help="the paper's four-case study in MuJoCo")
     _add_config_args(p)
     p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--video", action="store_true", help="also render an animated GIF of Case 1")
+    p.add_argument(
+        "--control",
+        default="both",
+        metavar="LOOP",
+        help="stabilized | open_loop | both (default both)",
+    )
+    p.add_argument("--video", action="store_true", help="also render an MP4 of Case 1")
     p.add_argument(
         "--robustness",
         action="store_true",
-        help="repeat every case over 3 servo gains x 3 floor frictions",
+        help="repeat every case over 4 floors x 3 servo gains x 3 model/sensor variants",
     )
-    p.add_argument("--workers", type=int, default=2, help="processes for --robustness")
+    p.add_argument("--workers", type=int, default=2, help="processes for the repeated runs")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_cases)
+
+    p = sub.add_parser("faults", help="long Case 1 walks under each fault alone")
+    _add_config_args(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--strides", type=int, default=50, help="strides per walk (default 50)")
+    p.add_argument(
+        "--control", default="both", metavar="LOOP", help="stabilized | open_loop | both"
+    )
+    p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_faults)
 
     p = sub.add_parser("fastest", help="fastest slip-free gait of the configured robot")
     _add_config_args(p)

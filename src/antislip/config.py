@@ -34,6 +34,16 @@ __all__ = [
     "GroundConfig",
     "PlannerConfig",
     "SimConfig",
+    "ActuatorConfig",
+    "TorqueLimits",
+    "VelocityLimits",
+    "PositionLimits",
+    "PushConfig",
+    "FloorChangeConfig",
+    "ModelErrorConfig",
+    "NoiseConfig",
+    "StabilizerConfig",
+    "EstimatorConfig",
     "FastestConfig",
     "load_config",
     "config_to_dict",
@@ -137,6 +147,72 @@ MASS_PRESETS: dict[str, dict[str, Any]] = {
 
 
 @dataclass(frozen=True)
+class TorqueLimits:
+    """Peak joint torque of each leg joint's actuator, N*m (both legs alike).
+
+    Defaults: 1.3x the largest inverse-dynamics torque of the four default plans (Cases 1-4, the
+    Table 1 robot; ``python benchmarks/bench_actuators.py`` prints those peaks), rounded up to
+    10 N*m. The hip pitch, knee and ankle pitch swing a 10 kg shank at up to 15 m/s^2; their
+    350-500 N*m are the class of a heavy-legged 70 kg humanoid's harmonic-drive joints (the
+    paper's premise: powerful, heavy legs).
+    """
+
+    hip_yaw: float = _rule("positive", default=60.0)
+    hip_roll: float = _rule("positive", default=210.0)
+    hip_pitch: float = _rule("positive", default=500.0)
+    knee: float = _rule("positive", default=350.0)
+    ankle_pitch: float = _rule("positive", default=380.0)
+    ankle_roll: float = _rule("positive", default=100.0)
+
+
+@dataclass(frozen=True)
+class VelocityLimits:
+    """Largest joint speed of each leg joint's actuator, rad/s. Above it the motor can only
+    brake. 8 rad/s (76 rpm at the joint) is a typical harmonic-drive joint's rated speed; the
+    default plans need at most 6.5 rad/s."""
+
+    hip_yaw: float = _rule("positive", default=8.0)
+    hip_roll: float = _rule("positive", default=8.0)
+    hip_pitch: float = _rule("positive", default=8.0)
+    knee: float = _rule("positive", default=8.0)
+    ankle_pitch: float = _rule("positive", default=8.0)
+    ankle_roll: float = _rule("positive", default=8.0)
+
+
+@dataclass(frozen=True)
+class PositionLimits:
+    """Joint range ``[lower, upper]`` of each leg joint, rad (both legs alike; ranges of roll
+    and yaw are symmetric, so mirroring the legs keeps them). Positive knee flexes the knee."""
+
+    hip_yaw: tuple[float, float] = _rule("range", default=(-0.5, 0.5))
+    hip_roll: tuple[float, float] = _rule("range", default=(-0.5, 0.5))
+    hip_pitch: tuple[float, float] = _rule("range", default=(-2.0, 0.8))
+    knee: tuple[float, float] = _rule("range", default=(0.0, 2.4))
+    ankle_pitch: tuple[float, float] = _rule("range", default=(-1.2, 0.8))
+    ankle_roll: tuple[float, float] = _rule("range", default=(-0.5, 0.5))
+
+
+@dataclass(frozen=True)
+class ActuatorConfig:
+    """The leg actuators' limits: one place, read by the simulator's servos (which saturate at
+    them), the fastest-gait solver's joint-speed bound and the joint ranges of the MuJoCo model.
+    """
+
+    torque_limit_nm: TorqueLimits = field(default_factory=TorqueLimits)
+    velocity_limit_rad_s: VelocityLimits = field(default_factory=VelocityLimits)
+    position_limit_rad: PositionLimits = field(default_factory=PositionLimits)
+
+    def per_joint(self, what: str) -> tuple:
+        """Values of ``torque_limit_nm`` / ``velocity_limit_rad_s`` / ``position_limit_rad`` in
+        :data:`antislip.kinematics.JOINT_NAMES` order (left leg, then right leg)."""
+        from .kinematics import LEG_JOINTS
+
+        group = getattr(self, what)
+        one = tuple(getattr(group, j) for j in LEG_JOINTS)
+        return one + one
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     """The robot: Table 1 masses, pendulum height, sole and the multibody geometry."""
 
@@ -148,6 +224,7 @@ class RobotConfig:
     )
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
     segments: SegmentsConfig = field(default_factory=SegmentsConfig)
+    actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
 
     @property
     def m_pend(self) -> float:
@@ -173,12 +250,21 @@ class GaitConfig:
     ``swing_x``: ``friction`` (bang-coast-bang, Eqs. 20-25) or ``quartic`` (the baseline of
     Cases 3-4). ``zmp_compensation``: Section 4.1 on (Cases 1, 3) or off (Cases 2, 4).
     ``closing_step``: after the last stride bring the trailing foot alongside (a proper stop).
+
+    Landing (``landing_time`` > 0): the forward motion ends ``landing_time`` before touch-down,
+    with the foot still ``landing_clearance`` above the floor; the foot then descends straight
+    down and meets the floor at rest (zero velocity and acceleration). The friction swing has
+    ``landing_time`` less for its travel, which lengthens the slip-free minimum cycle by
+    ``landing_time / (1 - double_support_ratio)``. ``landing_time: 0`` gives the paper's swing,
+    whose forward braking lasts until touch-down.
+    ``cycle: min`` resolves to the slip-free minimum of the friction swing; a quartic swing
+    (Cases 3-4) with ``min`` uses that same cycle, so the cases compare at one speed.
     """
 
     step_length: float = _rule("positive", default=0.44)
     step_width: float = _rule("positive", default=0.172)
     steps: int = _rule("positive_int", default=6)
-    cycle: float | Literal["min"] = _rule("cycle", default=0.528)
+    cycle: float | Literal["min"] = _rule("cycle", default="min")
     double_support_ratio: float = _rule("fraction_open", default=0.1)
     step_height: float = _rule("nonneg", default=0.05)
     swing_x: Literal["friction", "quartic"] = _rule(
@@ -186,6 +272,8 @@ class GaitConfig:
     )
     zmp_compensation: bool = _rule("bool", default=True)
     closing_step: bool = _rule("bool", default=True)
+    landing_time: float = _rule("nonneg", default=0.04)
+    landing_clearance: float = _rule("nonneg", default=0.003)
 
 
 @dataclass(frozen=True)
@@ -238,10 +326,119 @@ class PlannerConfig:
 
 
 @dataclass(frozen=True)
+class PushConfig:
+    """A push on the trunk: ``force`` (N, world frame) at the trunk's mass centre from ``time``
+    (s) for ``duration`` (s). Off while ``duration`` is 0."""
+
+    time: float = _rule("nonneg", default=0.0)
+    force: tuple[float, float, float] = _rule("vec3", default=(0.0, 0.0, 0.0))
+    duration: float = _rule("nonneg", default=0.0)
+
+
+@dataclass(frozen=True)
+class FloorChangeConfig:
+    """The floor's friction becomes ``mu_static`` at ``time`` (s). Off while ``time`` is null."""
+
+    time: float | None = _rule("nonneg", default=None)
+    mu_static: float | None = _rule("positive", default=None)
+
+
+@dataclass(frozen=True)
+class ModelErrorConfig:
+    """Errors of the simulated robot against the model the planner and controller use.
+    ``mass_scale`` multiplies every link's mass and inertia of the simulated robot."""
+
+    mass_scale: float = _rule("positive", default=1.0)
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Gaussian sensor noise, standard deviations per sample (0: exact sensors).
+
+    Attributes:
+        seed: random seed (runs are reproducible).
+        imu_rad: IMU orientation, a random rotation vector per sample, rad.
+        gyro_rad_s: IMU angular velocity, rad/s. force_n: F/T forces, N.
+        torque_nm: F/T torques, N*m. encoder_rad: joint encoders, rad.
+    """
+
+    seed: int = _rule("nonneg_int", default=0)
+    imu_rad: float = _rule("nonneg", default=0.0)
+    gyro_rad_s: float = _rule("nonneg", default=0.0)
+    force_n: float = _rule("nonneg", default=0.0)
+    torque_nm: float = _rule("nonneg", default=0.0)
+    encoder_rad: float = _rule("nonneg", default=0.0)
+
+
+@dataclass(frozen=True)
+class StabilizerConfig:
+    """Gains of the balance stabilizer (:mod:`antislip.sim.stabilizer`); one setting for every
+    case and robot.
+
+    Attributes:
+        dcm_gain: k of the DCM feedback p_d = p_ref + (1 + k/ω)(ξ − ξ_ref), 1/s.
+        zmp_margin: the desired ZMP stays this far inside the support sole, m.
+        cop_admittance: foot damping control, foot rotation rate per ankle-torque error (roll,
+            pitch), rad/(N*m*s).
+        foot_leak_time: time constant that brings the foot rotation offsets back to 0, s.
+        force_admittance: foot force difference control, height rate per force error, m/(N*s).
+        height_leak_time: time constant of the foot height offsets' drift back to 0, s.
+        com_admittance: CoM admittance, CoM acceleration per ZMP error (measured − desired),
+            1/s^2.
+        com_offset_max: largest CoM correction, m.
+        contact_force_n: normal force above which the F/T sensor reports contact, N (off below
+            half of it).
+        liftoff_load_fraction: a foot lifts off only when the other foot carries this share of
+            the measured weight; the plan's clock waits meanwhile, up to ``liftoff_wait_max``.
+        liftoff_wait_max: s.
+        landing_depth_max: a late foot keeps descending at ``landing_speed`` up to this far
+            below its planned height, m.
+        landing_speed: m/s.
+    """
+
+    dcm_gain: float = _rule("nonneg", default=2.0)
+    zmp_margin: float = _rule("nonneg", default=0.02)
+    cop_admittance: tuple[float, float] = _rule("pair_nonneg", default=(0.001, 0.001))
+    foot_leak_time: float = _rule("positive", default=0.5)
+    force_admittance: float = _rule("nonneg", default=2e-4)
+    height_leak_time: float = _rule("positive", default=0.5)
+    com_admittance: float = _rule("nonneg", default=5.0)
+    com_offset_max: float = _rule("positive", default=0.1)
+    contact_force_n: float = _rule("positive", default=40.0)
+    liftoff_load_fraction: float = _rule("fraction_open", default=0.5)
+    liftoff_wait_max: float = _rule("nonneg", default=0.15)
+    landing_depth_max: float = _rule("nonneg", default=0.015)
+    landing_speed: float = _rule("nonneg", default=0.1)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """The floating-base state estimator (:mod:`antislip.sim.estimator`).
+
+    Attributes:
+        attitude_time: time constant of the IMU orientation's correction of the integrated
+            gyro, s.
+        velocity_time: time constant of the leg-odometry velocity's correction of the
+            integrated accelerometer, s.
+        position_time: time constant of the leg-odometry position's correction, s.
+    """
+
+    attitude_time: float = _rule("positive", default=0.2)
+    velocity_time: float = _rule("positive", default=0.03)
+    position_time: float = _rule("positive", default=0.01)
+
+
+@dataclass(frozen=True)
 class SimConfig:
     """MuJoCo verification settings (one setting for all cases, never per case).
 
     Attributes:
+        control: ``stabilized`` (default: the balance stabilizer of
+            :mod:`antislip.sim.stabilizer` closes the loop on the robot's sensors) or
+            ``open_loop`` (the paper's verification: the plan replayed through the servos).
+        state: ``estimated`` (default: the stabilizer's floating-base state comes from the
+            estimator on the IMU, F/T and encoders) or ``ground_truth`` (from the simulator,
+            to measure the estimator's effect). Metrics always use the ground truth.
         timestep: s (the paper: 1 ms).
         kp: position-servo stiffness, N*m/rad. kv: servo damping, N*m*s/rad.
         armature: rotor inertia added to each joint, kg*m^2.
@@ -250,12 +447,20 @@ class SimConfig:
         fall_height: the run counts as a fall when the pelvis drops below this, m.
         fall_tilt_deg: ... or the trunk tilts more than this, deg.
         feedforward: ``none`` (pure position servos) or ``inverse_dynamics`` (default): add
-            the joint torques the planned motion needs (servo deflection compensation; still
-            open loop, no feedback on the robot's state).
+            the joint torques the planned motion needs (servo deflection compensation).
         compensate_pads: with ``inverse_dynamics``, also lengthen each loaded leg by its sole
             pads' planned compression (contact deflection compensation).
+        latency_steps: sensor-to-command delay, control steps (whole number).
+        push, floor_change, model_error, noise: faults, each off by default.
+        stabilizer, estimator: their settings.
     """
 
+    control: Literal["stabilized", "open_loop"] = _rule(
+        "choice", default="stabilized", choices=("stabilized", "open_loop")
+    )
+    state: Literal["estimated", "ground_truth"] = _rule(
+        "choice", default="estimated", choices=("estimated", "ground_truth")
+    )
     timestep: float = _rule("positive", default=0.001)
     kp: float = _rule("positive", default=4.0e4)
     kv: float = _rule("positive", default=800.0)
@@ -269,6 +474,13 @@ class SimConfig:
         "choice", default="inverse_dynamics", choices=("none", "inverse_dynamics")
     )
     compensate_pads: bool = _rule("bool", default=True)
+    latency_steps: int = _rule("nonneg_int", default=0)
+    push: PushConfig = field(default_factory=PushConfig)
+    floor_change: FloorChangeConfig = field(default_factory=FloorChangeConfig)
+    model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    stabilizer: StabilizerConfig = field(default_factory=StabilizerConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
 
 
 @dataclass(frozen=True)
@@ -279,8 +491,9 @@ class FastestConfig:
         step_length_min/max: m. double_support_min/max: ratio. step_height_min/max: m.
         zmp_margin: the planned ZMP stays this far inside the support sole, m.
         knee_margin_rad: the knee stays at least this bent (not fully straight), rad.
-        joint_velocity_max: joint speed limit, rad/s.
         max_evaluations: plans the optimiser may evaluate.
+
+    The joint-speed bound is ``robot.actuators.velocity_limit_rad_s`` (one home for the limits).
     """
 
     step_length_min: float = _rule("positive", default=0.25)
@@ -291,7 +504,6 @@ class FastestConfig:
     step_height_max: float = _rule("nonneg", default=0.08)
     zmp_margin: float = _rule("nonneg", default=0.02)
     knee_margin_rad: float = _rule("nonneg", default=0.15)
-    joint_velocity_max: float = _rule("positive", default=8.0)
     max_evaluations: int = _rule("positive_int", default=60)
 
 
@@ -355,6 +567,26 @@ def _check_value(key: str, f: dataclasses.Field, v: Any) -> Any:
         if not 0.0 < x < 1.0:
             raise ConfigError(key, v, "must be in the open interval (0, 1)")
         return x
+    if rule == "nonneg_int":
+        if not isinstance(v, int) or isinstance(v, bool):
+            raise ConfigError(key, v, "must be a whole number")
+        if v < 0:
+            raise ConfigError(key, v, "must be >= 0")
+        return v
+    if rule == "range":
+        if not isinstance(v, (list, tuple)) or len(v) != 2:
+            raise ConfigError(key, v, "must be a list [lower, upper]")
+        lo, hi = (_check_number(key, x) for x in v)
+        if not lo < hi:
+            raise ConfigError(key, v, "lower must be < upper")
+        return (lo, hi)
+    if rule == "pair_nonneg":
+        if not isinstance(v, (list, tuple)) or len(v) != 2:
+            raise ConfigError(key, v, "must be a list of 2 numbers")
+        xs = tuple(_check_number(key, x) for x in v)
+        if min(xs) < 0:
+            raise ConfigError(key, v, "must be >= 0")
+        return xs
     if rule == "positive_int":
         if not isinstance(v, int) or isinstance(v, bool):
             raise ConfigError(key, v, "must be an integer")
@@ -379,7 +611,7 @@ def _check_value(key: str, f: dataclasses.Field, v: Any) -> Any:
             raise ConfigError(key, v, "must be > 0 (or the word min)")
         return x
     if rule in ("vec3", "inertia"):
-        if v is None:
+        if v is None and f.default is None:
             return None
         if not isinstance(v, (list, tuple)) or len(v) != 3:
             raise ConfigError(key, v, "must be a list of 3 numbers")
@@ -421,6 +653,10 @@ def _hints(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls)
 
 
+#: Keys that moved, and where to.
+_MOVED = {"fastest.joint_velocity_max": "robot.actuators.velocity_limit_rad_s.<joint>"}
+
+
 def _build(cls: type, data: Any, prefix: str) -> Any:
     """Build dataclass ``cls`` from a nested dict, validating every leaf."""
     if data is None:
@@ -432,6 +668,8 @@ def _build(cls: type, data: Any, prefix: str) -> Any:
     for k in data:
         if k not in names:
             key = f"{prefix}{k}"
+            if key in _MOVED:
+                raise ConfigError(key, data[k], f"moved to {_MOVED[key]}")
             raise ConfigError(key, data[k], "unknown key (known: " + ", ".join(sorted(names)) + ")")
     kwargs = {}
     for f in fields(cls):
@@ -452,6 +690,8 @@ def _set_dotted(data: dict, key: str, value: Any) -> None:
             raise ConfigError(key, value, f"unknown key {'.'.join(parts[: i + 1])!r}")
         node = node[p]
     if parts[-1] not in node:
+        if key in _MOVED:
+            raise ConfigError(key, value, f"moved to {_MOVED[key]}")
         raise ConfigError(key, value, "unknown key")
     node[parts[-1]] = value
 
@@ -555,6 +795,49 @@ def _check_consistency(cfg: Config) -> None:
         raise ConfigError("gait.cycle", cfg.gait.cycle, "single support must last >= 10 samples")
     if r.sole.polygon is None and (r.sole.length <= 0 or r.sole.width <= 0):
         raise ConfigError("robot.sole", r.sole, "needs a length and width")
+    ga = cfg.gait
+    if ga.landing_time > 0:
+        if ga.landing_clearance <= 0:
+            raise ConfigError(
+                "gait.landing_clearance",
+                ga.landing_clearance,
+                "must be > 0 with gait.landing_time > 0 (or set gait.landing_time = 0)",
+            )
+        if ga.landing_clearance > ga.step_height:
+            raise ConfigError(
+                "gait.landing_clearance",
+                ga.landing_clearance,
+                f"must be <= gait.step_height = {ga.step_height:g} m (or set gait.landing_time"
+                " = 0: no landing phase)",
+            )
+        if ga.cycle != "min" and ga.landing_time >= 0.5 * ga.cycle * (1 - ga.double_support_ratio):
+            raise ConfigError(
+                "gait.landing_time",
+                ga.landing_time,
+                "must be < half the single-support time gait.cycle * (1 - double_support_ratio)",
+            )
+    s = cfg.sim
+    if abs(s.timestep - p.dt) > 1e-12:
+        raise ConfigError(
+            "sim.timestep",
+            s.timestep,
+            f"must equal planner.dt = {p.dt:g} s (one plan sample per step)",
+        )
+    fc = s.floor_change
+    if (fc.time is None) != (fc.mu_static is None):
+        raise ConfigError(
+            "sim.floor_change",
+            {"time": fc.time, "mu_static": fc.mu_static},
+            "set both time and mu_static (or neither)",
+        )
+    if s.push.duration > 0 and not any(s.push.force):
+        raise ConfigError(
+            "sim.push.force", list(s.push.force), "must be non-zero when sim.push.duration > 0"
+        )
+    if not 0.0 < s.model_error.mass_scale <= 10.0:
+        raise ConfigError(
+            "sim.model_error.mass_scale", s.model_error.mass_scale, "must be in (0, 10]"
+        )
 
 
 def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Config:
@@ -606,6 +889,9 @@ def parse_set_option(item: str) -> tuple[str, Any]:
         value = yaml.safe_load(raw) if raw.strip() else None
     except yaml.YAMLError:
         value = raw
-    if isinstance(value, str) and value.strip().lower() in ("nan", "inf", "-inf", "+inf"):
-        value = float(value)  # so the rule "must be finite" applies
+    if isinstance(value, str):
+        try:  # YAML 1.1 reads "1e-9" as a string; nan/inf become floats the rules reject
+            value = float(value)
+        except ValueError:
+            pass
     return key.strip(), value

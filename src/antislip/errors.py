@@ -28,6 +28,9 @@ class ConfigError(AntislipError, ValueError):
         self.rule = rule
         super().__init__(f"config error: {key} = {value!r}: {rule}")
 
+    def __reduce__(self):  # picklable across worker processes
+        return (type(self), (self.key, self.value, self.rule))
+
 
 class InfeasibleGait(AntislipError):
     """The requested gait violates a physical limit.
@@ -53,6 +56,9 @@ class InfeasibleGait(AntislipError):
             msg += f" ({hint})"
         super().__init__(msg.replace("  ", " "))
 
+    def __reduce__(self):  # picklable across worker processes
+        return (type(self), (self.limit, self.required, self.available, self.unit, self.hint))
+
 
 class UnreachablePose(AntislipError):
     """Inverse kinematics found an ankle out of the leg's reach.
@@ -67,7 +73,11 @@ class UnreachablePose(AntislipError):
         self.leg = leg
         self.t_s = t_s
         self.distance_short_m = distance_m - reach_m
+        self._args = (leg, t_s, distance_m, reach_m)
         super().__init__(
             f"unreachable pose: {leg} leg at t = {t_s:.3f} s: hip-ankle distance "
             f"{distance_m:.4f} m exceeds the reach {reach_m:.4f} m by {self.distance_short_m:.4f} m"
         )
+
+    def __reduce__(self):  # picklable across worker processes
+        return (type(self), self._args)

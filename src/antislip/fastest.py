@@ -14,7 +14,7 @@ bounds, subject to, on the plan at T evaluated with the configured ``planner.mod
 - ZMP inside the support sole with ``fastest.zmp_margin`` (single support),
 - translational friction |F_xy| ≤ μ_d F_z of the whole robot,
 - leg reach (IK solvable) and the knee at least ``fastest.knee_margin_rad`` bent,
-- joint speeds ≤ ``fastest.joint_velocity_max``.
+- joint speeds ≤ ``robot.actuators.velocity_limit_rad_s`` (each joint its own limit).
 
 The yaw friction limit at every instant is built into T ≥ T*; it binds when α = 0 at the
 optimum (then slip limits the speed), otherwise another constraint does.
@@ -22,7 +22,6 @@ optimum (then slip limits the speed), otherwise another constraint does.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,7 +33,7 @@ from .config import Config, config_to_dict
 from .errors import AntislipError, InfeasibleGait, UnreachablePose
 from .footsteps import DOUBLE, LEFT
 from .limits import gait_limits
-from .planner import GaitPlan, multibody_min_cycle, plan, shortest_feasible_cycle
+from .planner import GaitPlan, friction_min_cycle, plan, shortest_feasible_cycle
 
 __all__ = ["FastestGait", "min_cycle", "gait_constraints", "fastest_gait"]
 
@@ -55,17 +54,7 @@ def min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
     """Shortest slip-free cycle of ``cfg`` (its swing_x and planner.model) and its plan."""
     if cfg.gait.swing_x == "quartic":
         return _quartic_min_cycle(cfg)
-    if cfg.planner.model == "multibody":
-        return multibody_min_cycle(cfg)
-    dt, r = cfg.planner.dt, cfg.gait.double_support_ratio
-    n0 = math.ceil(gait_limits(cfg).t_swing_min_s / dt - 1e-9)
-    for n in range(n0, n0 + 40):  # M_z^pend may need a few samples more than M_z^pend = 0
-        try:
-            c = n * dt / (1 - r)
-            return c, plan(cfg.with_overrides({"gait.cycle": c}))
-        except InfeasibleGait:
-            continue
-    raise InfeasibleGait("yaw friction with M_z^pend", n0 * dt, (n0 + 40) * dt, "s")
+    return friction_min_cycle(cfg)
 
 
 def gait_constraints(p: GaitPlan) -> dict[str, float]:
@@ -87,11 +76,12 @@ def gait_constraints(p: GaitPlan) -> dict[str, float]:
     )
     fr = float(np.max(np.hypot(force[:, 0], force[:, 1]) / force[:, 2]))
     qd = np.gradient(p.q, p.dt, axis=0)
+    v_max = np.array(cfg.robot.actuators.per_joint("velocity_limit_rad_s"))
     return {
         "zmp_margin": margin - f.zmp_margin,
         "translational_friction": cfg.ground.mu_design - fr,
         "knee_margin": float(np.min(p.q[:, [3, 9]])) - f.knee_margin_rad,
-        "joint_velocity": f.joint_velocity_max - float(np.max(np.abs(qd))),
+        "joint_velocity": float(np.min(v_max - np.max(np.abs(qd), axis=0))),
     }
 
 

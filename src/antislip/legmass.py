@@ -88,8 +88,15 @@ def leg_mass_study(results_dir: str | Path, out_dir: str | Path | None = None) -
             ys = "speed_kmh" if key == "fastest" else "common_max_yaw_deg"
             fell = [e for e in data if str(e.get(f"{sw}_{key}_fell")) == "True"]
             if fell:
-                ax.plot([e["share"] for e in fell], [e.get(f"{sw}_{ys}") for e in fell], "x",
-                        color=c, ms=11, mew=2, label=f"{sw}: fell in simulation")
+                ax.plot(
+                    [e["share"] for e in fell],
+                    [e.get(f"{sw}_{ys}") for e in fell],
+                    "x",
+                    color=c,
+                    ms=11,
+                    mew=2,
+                    label=f"{sw}: fell in simulation",
+                )
     for ax in axs:
         ax.axvline(SIXTH, color="k", ls=":", lw=1, label="1/6")
         ax.set_xlabel("leg mass / total mass")

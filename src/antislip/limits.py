@@ -10,6 +10,10 @@ mid-swing (z̈ < 0, less), so the friction-limited profile accelerates harder at
 brakes harder at the end: the reachable travel grows and T_min shrinks slightly. Both values are
 reported; M_z^pend is taken as 0 here (pendulum ZMP at the ankle), the planner then accounts for
 it sample by sample.
+
+With a landing phase (``gait.landing_time`` > 0, :mod:`antislip.swing`) the forward motion has
+T_swg − T_land: the minimum single support is T_min of the forward motion plus T_land (in whole
+samples), and the cycle grows by T_land / (1 − r_ds).
 """
 
 from __future__ import annotations
@@ -21,7 +25,13 @@ import numpy as np
 
 from .config import Config, SoleConfig
 from .friction import mean_radius_polygon, mean_radius_rectangle, t_fcri
-from .swing import acceleration_bounds, lift_z, min_swing_time, min_swing_time_constant
+from .swing import (
+    acceleration_bounds,
+    landing_samples,
+    lift_z,
+    min_swing_time,
+    min_swing_time_constant,
+)
 
 __all__ = ["GaitLimits", "gait_limits", "sole_mean_radius", "sole_polygon"]
 
@@ -46,7 +56,8 @@ class GaitLimits:
     """Yaw-friction speed limits of a configuration (SI units; speeds in km/h).
 
     ``*_flat`` values take z̈_swg = 0 (a flat swing: the paper's closed form); the others use
-    T_fcri(t) from the configured step height.
+    T_fcri(t) from the configured step height. Single-support minima include the landing phase
+    (``landing_time_s``, 0 for the paper's swing).
     """
 
     rbar_m: float
@@ -59,6 +70,7 @@ class GaitLimits:
     t_swing_min_flat_s: float
     step_cycle_min_flat_s: float
     speed_max_flat_kmh: float
+    landing_time_s: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         """Plain dict (for JSON)."""
@@ -77,16 +89,20 @@ def gait_limits(cfg: Config) -> GaitLimits:
     acc = tf0 / (m_leg * abs(dy))
     t_flat = min_swing_time_constant(travel, acc)
 
+    t_land = landing_samples(gait.landing_time, cfg.planner.dt) * cfg.planner.dt
+    clearance = gait.landing_clearance if t_land > 0 else 0.0
     if gait.step_height > 0:
 
         def bounds(T: float, n: int):
-            _, _, zdd = lift_z(gait.step_height, n, T / n)
+            _, _, zdd = lift_z(gait.step_height, n, T / n, clearance)
             tf = t_fcri(cfg.ground.mu_design, r.m_pend, m_leg, m_leg, zdd[:-1], rbar, g)
             return acceleration_bounds(tf, np.zeros(n), m_leg, dy)
 
         t_min = min_swing_time(bounds, travel, cfg.planner.dt / 4, t_flat)
     else:
         t_min = t_flat
+    t_min += t_land
+    t_flat += t_land
     ds = gait.double_support_ratio
     return GaitLimits(
         rbar_m=rbar,
@@ -99,4 +115,5 @@ def gait_limits(cfg: Config) -> GaitLimits:
         t_swing_min_flat_s=t_flat,
         step_cycle_min_flat_s=t_flat / (1 - ds),
         speed_max_flat_kmh=gait.step_length / (t_flat / (1 - ds)) * 3.6,
+        landing_time_s=t_land,
     )

@@ -12,6 +12,7 @@ reference → preview control → new M_z^pend, until it changes less than ``pla
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from .config import Config, config_to_dict
-from .errors import ConfigError, InfeasibleGait
+from .errors import ConfigError, InfeasibleGait, UnreachablePose
 from .footsteps import DOUBLE, Timeline, build_timeline
 from .friction import t_fcri as t_fcri_fn
 from .io import write_json, write_npz
@@ -28,7 +29,13 @@ from .kinematics import JOINT_NAMES, leg_ik
 from .limits import GaitLimits, gait_limits, sole_mean_radius
 from .lipm import cart_table_zmp, mz_pend
 from .preview import preview_gains, preview_track
-from .swing import acceleration_bounds, bang_coast_bang_batch, lift_z, quartic_x
+from .swing import (
+    acceleration_bounds,
+    bang_coast_bang_batch,
+    landing_samples,
+    quartic_x,
+    swing_z,
+)
 from .three_mass import point_mass_moment, zmp_of_point_masses
 from .zmp import compensated_pendulum_zmp, reference_zmp
 
@@ -38,6 +45,7 @@ __all__ = [
     "CASES",
     "config_for_case",
     "multibody_min_cycle",
+    "friction_min_cycle",
     "shortest_feasible_cycle",
 ]
 
@@ -173,17 +181,17 @@ class GaitPlan:
 
 
 def _resolve_cycle(cfg: Config, lim: GaitLimits) -> float:
+    """The step cycle, s: ``gait.cycle``, or for ``min`` the friction swing's slip-free minimum
+    in whole samples of single support (a quartic swing is planned at that same cycle)."""
     gait, dt = cfg.gait, cfg.planner.dt
     r = gait.double_support_ratio
     if gait.cycle == "min":
-        if gait.swing_x != "friction":
-            raise ConfigError("gait.cycle", "min", "needs gait.swing_x = friction")
         n_ss = math.ceil(lim.t_swing_min_s / dt - 1e-9)
         return n_ss * dt / (1 - r)
     cycle = float(gait.cycle)
     if gait.swing_x == "friction":
         n_ss = int(round(cycle * (1 - r) / dt))
-        if n_ss * dt < lim.t_swing_min_s:
+        if n_ss * dt < lim.t_swing_min_s - 1e-12:
             raise InfeasibleGait(
                 "yaw friction (Eqs. 20-24): step cycle",
                 cycle,
@@ -197,12 +205,20 @@ def _resolve_cycle(cfg: Config, lim: GaitLimits) -> float:
 
 
 def _lift_tables(cfg: Config, tl: Timeline, rbar: float) -> dict[int, tuple]:
-    """Per swing length n: the lift z, z̈ (n+1,) and T_fcri(t) of Eq. 11 (n+1,)."""
-    r, g = cfg.robot, cfg.planner.gravity
+    """Per swing length n: the lift z, z̈ (n+1,) and T_fcri(t) of Eq. 11 (n+1,), with the
+    landing phase of ``gait.landing_*`` at the end (:func:`antislip.swing.swing_z`)."""
+    r, g, ga = cfg.robot, cfg.planner.gravity, cfg.gait
+    n_land = landing_samples(ga.landing_time, tl.dt)
     out = {}
     for sw in tl.swings:
         if sw.n not in out:
-            z, _, zdd = lift_z(cfg.gait.step_height, sw.n, tl.dt)
+            z, _, zdd = swing_z(
+                ga.step_height,
+                sw.n,
+                tl.dt,
+                n_land=n_land,
+                clearance_m=ga.landing_clearance,
+            )
             tf = t_fcri_fn(cfg.ground.mu_design, r.m_pend, r.m_leg, r.m_leg, zdd, rbar, g)
             out[sw.n] = (z, zdd, tf)
     return out
@@ -222,10 +238,13 @@ def _swing_tracks(
     The friction swing keeps |M_z^pend + M_z^swg| ≤ T_fcri − ``margin_nm`` for the given
     M_z^pend, so a change of M_z^pend below the margin cannot break the friction limit. The
     multibody rounds shrink each swing's acceleration bounds by a factor ``scale[i]`` ≤ 1.
+    The forward motion takes the first n − n_land intervals of each swing; the foot then holds
+    its foothold's x through the landing phase.
     """
     scale = scale or [1.0] * len(tl.swings)
     r = cfg.robot
     dt = tl.dt
+    n_land = landing_samples(cfg.gait.landing_time, dt)
     pos = tl.p_world_ankle_static.copy()
     acc = np.zeros_like(pos)
     tf_all = np.full(tl.t.size, tf_rest)
@@ -235,12 +254,13 @@ def _swing_tracks(
         for i, sw in enumerate(tl.swings):
             by_n.setdefault(sw.n, []).append(i)
         for n, idx in by_n.items():
-            tf = lifts[n][2][:-1] - margin_nm
+            n_x = n - n_land
+            tf = lifts[n][2][:n_x] - margin_nm
             bounds = [
                 tuple(
                     scale[i] * b
                     for b in acceleration_bounds(
-                        tf, mz_pend_swings[i][:-1], r.m_leg, tl.swings[i].dy
+                        tf, mz_pend_swings[i][:n_x], r.m_leg, tl.swings[i].dy
                     )
                 )
                 for i in idx
@@ -256,11 +276,14 @@ def _swing_tracks(
     for i, sw in enumerate(tl.swings):
         n = sw.n
         z, zdd, tf = lifts[n]
-        sx = profiles[i] if i in profiles else quartic_x(sw.distance, n, dt)
+        sx = profiles[i] if i in profiles else quartic_x(sw.distance, n - n_land, dt)
         sl = slice(sw.k0, sw.k0 + n + 1)
-        pos[sw.leg, sl, 0] = sw.p_from[0] + sx.x
+        slx = slice(sw.k0, sw.k0 + n - n_land + 1)
+        pos[sw.leg, sl, 0] = sw.p_to[0]  # the landing phase holds the foothold's x
+        pos[sw.leg, slx, 0] = sw.p_from[0] + sx.x
         pos[sw.leg, sl, 2] = sw.p_from[2] + z
-        acc[sw.leg, sl, 0] = sx.a
+        acc[sw.leg, sl, 0] = 0.0
+        acc[sw.leg, slx, 0] = sx.a
         acc[sw.leg, sl, 2] = zdd
         acc[sw.leg, sw.k0 + n] = 0.0
         tf_all[sw.k0 : sw.k0 + n] = tf[:-1]
@@ -487,7 +510,7 @@ def shortest_feasible_cycle(
     def attempt(n_ss: int) -> GaitPlan | None:
         try:
             return attempt_ok(cfg.with_overrides({"gait.cycle": n_ss * dt / (1 - r)}))
-        except InfeasibleGait:
+        except (InfeasibleGait, UnreachablePose):  # not at this cycle
             return None
 
     lo = hi = max(n_start, 10)
@@ -519,7 +542,36 @@ def multibody_min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
     """
     cfg = cfg.with_overrides({"planner.model": "multibody", "gait.swing_x": "friction"})
     n0 = math.ceil(gait_limits(cfg).t_swing_min_s / cfg.planner.dt - 1e-9)
-    return shortest_feasible_cycle(cfg, plan, n0, what="yaw friction, multibody model")
+    return shortest_feasible_cycle(cfg, _plan, n0, what="yaw friction, multibody model")
+
+
+def friction_min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
+    """Shortest step cycle at which the friction swing of ``cfg`` plans slip-free, s, and
+    its plan (``cfg``'s model and ZMP compensation; whole samples of single support).
+
+    Three-mass: from the M_z^pend = 0 minimum of :func:`antislip.limits.gait_limits` up, one
+    sample at a time (M_z^pend of the compensated pendulum may need a few samples more).
+    Multibody: :func:`multibody_min_cycle`.
+    """
+    cfg = cfg.with_overrides({"gait.swing_x": "friction"})
+    if cfg.planner.model == "multibody":
+        return multibody_min_cycle(cfg)
+    dt, r = cfg.planner.dt, cfg.gait.double_support_ratio
+    n0 = math.ceil(gait_limits(cfg).t_swing_min_s / dt - 1e-9)
+    last: InfeasibleGait | None = None
+    for n in range(n0, n0 + 40):
+        try:
+            c = n * dt / (1 - r)
+            return c, _plan(cfg.with_overrides({"gait.cycle": c}))
+        except InfeasibleGait as exc:
+            last = exc
+    raise InfeasibleGait(
+        "yaw friction with M_z^pend: no slip-free single support",
+        (n0 + 40) * dt,
+        n0 * dt,
+        "s",
+        f"none within 40 samples of the minimum; last: {last}",
+    )
 
 
 def plan(config: Config, case: int | None = None) -> GaitPlan:
@@ -542,12 +594,18 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
         UnreachablePose: an ankle leaves the leg's reach.
     """
     cfg = config_for_case(config, case)
-    if (
-        cfg.gait.cycle == "min"
-        and cfg.planner.model == "multibody"
-        and cfg.gait.swing_x == "friction"
-    ):
-        return multibody_min_cycle(cfg)[1]
+    if cfg.gait.cycle == "min":
+        cycle, best = friction_min_cycle(cfg)
+        if cfg.gait.swing_x == "friction":
+            return dataclasses.replace(best, case=case, summary={**best.summary, "case": case})
+        cfg = cfg.with_overrides({"gait.cycle": cycle})
+    p = _plan(cfg)
+    return dataclasses.replace(p, case=case, summary={**p.summary, "case": case})
+
+
+def _plan(cfg: Config) -> GaitPlan:
+    """:func:`plan` at a numeric cycle (or ``min`` through :func:`_resolve_cycle`)."""
+    case = None
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity
     lim = gait_limits(cfg)

@@ -36,7 +36,7 @@ from typing import Any
 import yaml
 
 from .errors import ConfigError
-from .sim.simulate import METRIC_KEYS
+from .sim.metrics import METRIC_KEYS
 
 __all__ = ["load_grid", "expand_grid", "run_one", "run_sweep", "OUTPUT_COLUMNS"]
 

@@ -22,6 +22,15 @@ peak |ẍ| = 6 D / T_swg² (vs 4 D / T_swg² for the friction-limited profile).
 Vertical (z) motion: lift over the first half of the swing by the quartic h(4τ³ − 3τ⁴),
 τ = t / (T_swg/2), mirrored for the descent: zero velocity and acceleration at lift-off and
 touch-down, peak h at mid-swing.
+
+Landing (beyond the paper): with a landing phase the forward motion above takes only the first
+T_x = T_swg − T_land of the swing, and the mirrored descent ends at the clearance c instead of 0
+(h − (h − c)(4τ³ − 3τ⁴) over the second half of T_x: zero vertical velocity and acceleration
+there). Over T_land the foot then moves straight down by the quintic of :func:`landing_z`, from
+c to 0, at rest with zero acceleration at both ends. The paper's
+profile brakes the foot forward until the touch-down itself, 1 mm above the floor 46 ms before
+it at 0.8 m/s: any millimetre of height error then turns into a toe strike at speed. With the
+landing phase a height error only moves the (vertical, slow) touch-down in time.
 """
 
 from __future__ import annotations
@@ -42,6 +51,9 @@ __all__ = [
     "min_swing_time_constant",
     "quartic_x",
     "lift_z",
+    "landing_z",
+    "swing_z",
+    "landing_samples",
     "acceleration_bounds",
 ]
 
@@ -272,18 +284,69 @@ def quartic_x(distance_m: float, n: int, dt: float) -> SwingX:
     return SwingX(x=x, v=v, a=a)
 
 
-def lift_z(height_m: float, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vertical swing motion (quartic lift and mirrored descent): z, ż, z̈ at n+1 instants."""
+def lift_z(
+    height_m: float, n: int, dt: float, clearance_m: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertical swing motion (quartic lift and mirrored descent): z, ż, z̈ at n+1 instants.
+
+    The descent ends at ``clearance_m`` (0: on the floor), at rest with zero acceleration.
+    """
     T = n * dt
     t = np.arange(n + 1) * dt
     h = T / 2
+    first = t <= h
     tau = np.minimum(t, T - t) / h
-    z = height_m * (4 * tau**3 - 3 * tau**4)
-    dz = height_m * (12 * tau**2 - 12 * tau**3) / h * np.where(t <= h, 1.0, -1.0)
-    ddz = height_m * (24 * tau - 36 * tau**2) / h**2
-    z[-1] = 0.0
+    amp = np.where(first, height_m, height_m - clearance_m)
+    base = np.where(first, 0.0, clearance_m)
+    z = base + amp * (4 * tau**3 - 3 * tau**4)
+    dz = amp * (12 * tau**2 - 12 * tau**3) / h * np.where(first, 1.0, -1.0)
+    ddz = amp * (24 * tau - 36 * tau**2) / h**2
+    z[-1] = clearance_m
     dz[-1] = 0.0
     return z, dz, ddz
+
+
+def landing_z(clearance_m: float, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Straight descent of the landing phase: z, ż, z̈ at n+1 instants.
+
+    From ``clearance_m`` to the floor, at rest at both ends (zero velocity and acceleration):
+    z = c (1 − (10τ³ − 15τ⁴ + 6τ⁵)), τ = t / T_land; peak speed 15c / (8 T_land).
+    """
+    T = n * dt
+    tau = np.arange(n + 1) / n
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    z = clearance_m * (1.0 - s)
+    dz = -clearance_m * (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / T
+    ddz = -clearance_m * (60 * tau - 180 * tau**2 + 120 * tau**3) / (T * T)
+    z[-1] = 0.0
+    return z, dz, ddz
+
+
+def landing_samples(landing_time_s: float, dt: float) -> int:
+    """Whole samples of the landing phase (rounded up, so the phase lasts at least as asked)."""
+    return int(np.ceil(landing_time_s / dt - 1e-9)) if landing_time_s > 0 else 0
+
+
+def swing_z(
+    height_m: float,
+    n: int,
+    dt: float,
+    *,
+    n_land: int = 0,
+    clearance_m: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The whole vertical swing on n intervals: :func:`lift_z` over the first n − n_land
+    intervals (down to the clearance), then :func:`landing_z` over the last n_land."""
+    if n_land <= 0:
+        return lift_z(height_m, n, dt)
+    n_x = n - n_land
+    z0, d0, a0 = lift_z(height_m, n_x, dt, clearance_m)
+    z1, d1, a1 = landing_z(clearance_m, n_land, dt)
+    return (
+        np.concatenate([z0, z1[1:]]),
+        np.concatenate([d0, d1[1:]]),
+        np.concatenate([a0, a1[1:]]),
+    )
 
 
 def acceleration_bounds(

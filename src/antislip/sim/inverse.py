@@ -71,6 +71,7 @@ __all__ = [
     "inverse_dynamics_wrench",
     "feedforward_torques",
     "feedforward",
+    "FeedForward",
     "foot_wrenches",
     "pad_stiffness_per_foot",
     "free_joint_wrench_world",
@@ -275,12 +276,31 @@ def foot_wrenches(plan: GaitPlan, inv: InverseDynamics) -> tuple[np.ndarray, np.
     return f, m_ankle
 
 
+@dataclass(frozen=True)
+class FeedForward:
+    """What :func:`feedforward` computes from a plan, all (N, ...) at the plan's samples.
+
+    Attributes:
+        tau: (N, 12) joint torques the planned motion needs, N*m.
+        dq_pads: (N, 12) joint offsets that lengthen each loaded leg by its pads' planned
+            compression, rad (zeros unless requested).
+        delta: (N, 2) that compression per foot, m.
+        jac: (N, 2, 6, 6) each ankle's [translation; rotation] Jacobian over its leg's hinges
+            at the planned configuration (world frame, trunk fixed).
+    """
+
+    tau: np.ndarray
+    dq_pads: np.ndarray
+    delta: np.ndarray
+    jac: np.ndarray
+
+
 def feedforward_torques(plan: GaitPlan, model: mujoco.MjModel | None = None) -> np.ndarray:
     """τ_ff (N, 12), N*m, in ``plan.joint_names`` order (module docstring).
 
     ``model`` is the robot to compensate (default ``build_model(plan.config)``; the pads' mass
     is kept, as the simulated robot has it)."""
-    return feedforward(plan, model)[0]
+    return feedforward(plan, model).tau
 
 
 def pad_stiffness_per_foot(model: mujoco.MjModel) -> float:
@@ -291,7 +311,7 @@ def pad_stiffness_per_foot(model: mujoco.MjModel) -> float:
 
 def feedforward(
     plan: GaitPlan, model: mujoco.MjModel | None = None, *, pads: bool = False
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> FeedForward:
     """τ_ff (N, 12) and, with ``pads``, the pad-compression compensation of the joint targets.
 
     Pad compensation: foot i carries the planned normal force f_z,i (:func:`foot_wrenches`), so
@@ -301,7 +321,8 @@ def feedforward(
     hinges. Zero for a swing foot; it follows the load share in double support.
 
     Returns:
-        tau_ff (N, 12) N*m, dq (N, 12) rad (zeros without ``pads``), delta (N, 2) m.
+        :class:`FeedForward`: tau (N, 12) N*m, dq_pads (N, 12) rad (zeros without ``pads``),
+        delta (N, 2) m and the ankle Jacobians.
     """
     inv = inverse_dynamics(plan, model, include_pads=True, jacobians=True)
     f, m_a = foot_wrenches(plan, inv)
@@ -317,7 +338,7 @@ def feedforward(
         dx = np.zeros((n, 2, 6, 1))
         dx[:, :, 2, 0] = -delta
         dq = np.linalg.solve(inv.jac, dx)[..., 0].reshape(n, 12)
-    return tau, dq, delta
+    return FeedForward(tau=tau, dq_pads=dq, delta=delta, jac=inv.jac)
 
 
 def _copy_model(m: mujoco.MjModel) -> mujoco.MjModel:

@@ -31,17 +31,18 @@ records everything but the contacts.
 
 Servos: one actuator per joint with force
 
-    τ = kp·(u − q) − kv·q̇,
+    τ = clip(kp·(u − q) − kv·q̇, −τ_max, τ_max),
 
-i.e. MuJoCo's position actuator with damping ``kv`` (gain kp, bias [0, −kp, −kv]).
-:mod:`antislip.sim.simulate` feeds ``u = q_ref + (kv/kp)·q̇_ref``, which gives exactly
-τ = kp(q_ref − q) + kv(q̇_ref − q̇) (see there).
+i.e. MuJoCo's position actuator with damping ``kv`` (gain kp, bias [0, −kp, −kv]) whose force
+saturates at the joint's ``robot.actuators.torque_limit_nm`` (``forcerange``). The velocity
+limit is applied by :class:`antislip.sim.plant.Plant` step by step (above it the motor can only
+brake). Each hinge is limited to ``robot.actuators.position_limit_rad`` (a joint-limit
+constraint). :mod:`antislip.sim.controllers` feeds ``u = q_ref + (kv/kp)·q̇_ref + τ_ff/kp``,
+which gives τ = kp(q_ref − q) + kv(q̇_ref − q̇) + τ_ff below the saturation.
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import mujoco
@@ -49,6 +50,7 @@ import numpy as np
 
 from ..config import Config
 from ..errors import ConfigError
+from ..io import atomic_write
 from ..kinematics import JOINT_NAMES, LEG_JOINTS
 from . import contact
 
@@ -113,13 +115,15 @@ def _inertial(body: mujoco.MjsBody, mass: float, com, inertia) -> None:
     body.inertia = [float(v) for v in inertia]
 
 
-def _add_joint(body: mujoco.MjsBody, name: str, axis: str, cfg: Config) -> None:
+def _add_joint(body: mujoco.MjsBody, name: str, axis: str, cfg: Config, joint: str) -> None:
     j = body.add_joint()
     j.name = name
     j.type = mujoco.mjtJoint.mjJNT_HINGE
     j.axis = list(_AXES[axis])
     j.armature = cfg.sim.armature
     j.damping = [cfg.sim.joint_damping, 0.0, 0.0]  # MjSpec: [damping, polycoef...]
+    j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    j.range = list(getattr(cfg.robot.actuators.position_limit_rad, joint))
 
 
 def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
@@ -198,9 +202,17 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
         ("acc", mujoco.mjtSensor.mjSENS_ACCELEROMETER),
     ):
         _add_sensor(spec, sensor_name(kind), stype, mujoco.mjtObj.mjOBJ_SITE, "imu")
-    # Ground-truth read-outs for the recorder (one sensordata copy per step).
+    # Ground-truth read-outs for the recorder and sim.state = ground_truth (one sensordata copy
+    # per step); no controller reads them otherwise.
     _add_sensor(
         spec, "trunk_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, mujoco.mjtObj.mjOBJ_XBODY, trunk.name
+    )
+    _add_sensor(
+        spec,
+        "trunk_linvel",
+        mujoco.mjtSensor.mjSENS_FRAMELINVEL,
+        mujoco.mjtObj.mjOBJ_XBODY,
+        trunk.name,
     )
 
     # ---------------------------------------------------------------- legs
@@ -212,7 +224,7 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
         thigh.name = f"{side}_thigh"
         thigh.pos = [0.0, sign * geo.hip_width / 2, 0.0]
         for jn in LEG_JOINTS[:3]:
-            _add_joint(thigh, f"{side}_{jn}", _JOINT_AXIS[jn], cfg)
+            _add_joint(thigh, f"{side}_{jn}", _JOINT_AXIS[jn], cfg, jn)
         _inertial(
             thigh,
             r.mass.thigh,
@@ -229,7 +241,7 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
         shank = thigh.add_body()
         shank.name = f"{side}_shank"
         shank.pos = [0.0, 0.0, -geo.thigh_length]
-        _add_joint(shank, f"{side}_knee", "y", cfg)
+        _add_joint(shank, f"{side}_knee", "y", cfg, "knee")
         _inertial(
             shank,
             m_shank,
@@ -247,7 +259,7 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
         foot.name = foot_body_name(side)
         foot.pos = [0.0, 0.0, -geo.shank_length]
         for jn in LEG_JOINTS[4:]:
-            _add_joint(foot, f"{side}_{jn}", _JOINT_AXIS[jn], cfg)
+            _add_joint(foot, f"{side}_{jn}", _JOINT_AXIS[jn], cfg, jn)
         _inertial(foot, m_foot, seg.foot_com, seg.foot_inertia)
         g = foot.add_geom()
         g.name = f"{side}_sole_visual"
@@ -290,9 +302,12 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
         _add_sensor(
             spec, f"{name}_q", mujoco.mjtSensor.mjSENS_JOINTPOS, mujoco.mjtObj.mjOBJ_JOINT, name
         )
-    for name in JOINT_NAMES:
+    tau_max = cfg.robot.actuators.per_joint("torque_limit_nm")
+    for name, t_max in zip(JOINT_NAMES, tau_max, strict=True):
         a = spec.add_actuator()
         a.name = f"{name}_servo"
+        a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        a.forcerange = [-float(t_max), float(t_max)]
         a.target = name
         a.trntype = mujoco.mjtTrn.mjTRN_JOINT
         a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
@@ -320,14 +335,4 @@ def write_mjcf(cfg: Config, path: str | Path, *, mu: float | None = None) -> Pat
     spec = build_spec(cfg, mu=mu)
     spec.compile()  # to_xml needs a compiled spec
     xml = spec.to_xml()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(xml)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda p: p.write_text(xml))

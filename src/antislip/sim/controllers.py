@@ -1,0 +1,151 @@
+"""Controllers behind one small interface, and the joint reference they share.
+
+Every controller turns, at each control step, the robot's sensors into one actuator target per
+joint, and says which plan sample it is playing (:class:`Controller`). Two implement it:
+
+- :class:`OpenLoopPlayback` (``sim.control: open_loop``): the paper's verification. The plan's
+  joint trajectory is replayed through the servos, whatever the sensors say;
+- :class:`antislip.sim.stabilizer.Stabilizer` (``sim.control: stabilized``): a balance
+  stabilizer that reads the IMU, the F/T sensors and the encoders.
+
+Servo targets
+-------------
+MuJoCo's position actuator gives τ = kp(u − q) − kv q̇ (``sim/model.py``). The target
+
+    u = q_cmd + (kv/kp) q̇_cmd + τ_ff / kp
+
+therefore gives exactly τ = kp(q_cmd − q) + kv(q̇_cmd − q̇) + τ_ff (the force is linear in u,
+and MuJoCo still integrates the −kv q̇ term implicitly), below the torque limit. q_cmd is the
+plan's ``q`` plus, with ``sim.compensate_pads``, the joint offsets that lengthen each loaded leg
+by its pads' planned compression; q̇_cmd its central difference; τ_ff the inverse-dynamics
+feed-forward of :func:`antislip.sim.inverse.feedforward` (``sim.feedforward:
+inverse_dynamics``), which removes the servos' sag under the load. All are computed once from
+the plan (:func:`joint_reference`); the controller reads only the sample it plays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from ..planner import GaitPlan
+from .inverse import feedforward
+from .sensors import SensorReading
+
+__all__ = ["Controller", "JointReference", "joint_reference", "OpenLoopPlayback"]
+
+
+@dataclass(frozen=True)
+class JointReference:
+    """The plan's joint-space reference, per plan sample (N samples, 12 joints).
+
+    Attributes:
+        q: (N, 12) joint targets (the plan's ``q`` plus the pad compensation), rad.
+        qd: (N, 12) their rate, rad/s.
+        tau_ff: (N, 12) feed-forward torques, N*m (zeros with ``sim.feedforward: none``).
+        jac_inv: (N, 2, 6, 6) the inverse of each ankle's Jacobian over its leg's joints (world
+            frame, trunk fixed) at the planned configuration: Δq_leg = J⁻¹ Δx_ankle.
+        lift0: pelvis raise of the pad compensation at t = 0, m.
+        kv_over_kp: servo damping over stiffness, s.
+        kp: servo stiffness, N*m/rad.
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    tau_ff: np.ndarray
+    jac_inv: np.ndarray
+    lift0: float
+    kv_over_kp: float
+    kp: float
+
+    def ctrl(self, k: int) -> np.ndarray:
+        """The servo target u of plan sample k (module docstring)."""
+        return self.q[k] + self.kv_over_kp * self.qd[k] + self.tau_ff[k] / self.kp
+
+
+def _rate(x: np.ndarray, dt: float) -> np.ndarray:
+    return np.gradient(x, dt, axis=0) if x.shape[0] > 1 else np.zeros_like(x)
+
+
+def joint_reference(
+    plan: GaitPlan,
+    model: mujoco.MjModel,
+    *,
+    feedforward_mode: str,
+    compensate_pads: bool,
+    kp: float,
+    kv: float,
+) -> JointReference:
+    """The reference of the module docstring for ``plan`` on the nominal ``model``."""
+    q = np.asarray(plan.q, dtype=float)
+    if q.ndim != 2 or q.shape[1] != len(plan.joint_names) or q.shape[0] < 1:
+        raise ValueError(f"plan.q must be (N, {len(plan.joint_names)}), got {q.shape}")
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(plan.pelvis))):
+        raise ValueError("plan.q / plan.pelvis hold non-finite values")
+    ff = feedforward(plan, model, pads=compensate_pads)
+    tau = ff.tau if feedforward_mode == "inverse_dynamics" else np.zeros_like(q)
+    qc = q + ff.dq_pads
+    return JointReference(
+        q=qc,
+        qd=_rate(qc, plan.dt),
+        tau_ff=tau,
+        jac_inv=np.linalg.inv(ff.jac),
+        lift0=float(np.mean(ff.delta[0])),
+        kv_over_kp=kv / kp,
+        kp=kp,
+    )
+
+
+class Controller(Protocol):
+    """What the simulation loop needs from a controller."""
+
+    #: ``open_loop`` or ``stabilized``
+    name: str
+
+    def command(self, k: int, reading: SensorReading, truth=None) -> np.ndarray:
+        """The actuator targets u (12,) of control step k, from this step's sensor reading
+        (``truth``: the simulator's trunk state, for ``sim.state: ground_truth`` only)."""
+        ...
+
+    @property
+    def plan_index(self) -> int:
+        """The plan sample the last command played."""
+        ...
+
+    @property
+    def done(self) -> bool:
+        """True once the last plan sample has been played."""
+        ...
+
+    def log(self) -> dict[str, np.ndarray]:
+        """The controller's own time series (what it estimated and commanded), per step."""
+        ...
+
+
+class OpenLoopPlayback:
+    """The plan replayed through the servos: u_k of plan sample k at step k (no feedback)."""
+
+    name = "open_loop"
+
+    def __init__(self, ref: JointReference) -> None:
+        self.table = ref.q + ref.kv_over_kp * ref.qd + ref.tau_ff / ref.kp
+        self.n = self.table.shape[0]
+        self._k = -1
+
+    def command(self, k: int, reading: SensorReading, truth=None) -> np.ndarray:
+        self._k = k
+        return self.table[k]
+
+    @property
+    def plan_index(self) -> int:
+        return self._k
+
+    @property
+    def done(self) -> bool:
+        return self._k >= self.n - 1
+
+    def log(self) -> dict[str, np.ndarray]:
+        return {}

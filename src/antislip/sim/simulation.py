@@ -1,0 +1,342 @@
+"""Play a :class:`~antislip.planner.GaitPlan` on the MuJoCo robot, in closed or open loop.
+
+The loop, at the plan's period (one MuJoCo step per control step)::
+
+    plant (MuJoCo: robot, contacts, actuator limits, faults)  ── sensordata ──▶
+    sensors (noise, latency)  ── SensorReading ──▶
+    controller (stabilizer, or open-loop playback)  ── actuator targets ──▶  plant
+
+- :mod:`antislip.sim.plant` owns the simulated robot and records the ground truth;
+- :mod:`antislip.sim.sensors` turns MuJoCo's exact sensors into the robot's readings;
+- :mod:`antislip.sim.controllers` holds the interface, the shared joint reference and the
+  open-loop playback; :mod:`antislip.sim.stabilizer` the balance stabilizer, which gets its
+  floating-base state from :mod:`antislip.sim.estimator`;
+- :mod:`antislip.sim.metrics` turns the ground truth into the metrics (pure numpy).
+
+``sim.control: stabilized`` (the default) closes the loop on the robot's sensors only;
+``open_loop`` replays the plan through the servos as the paper does. A fall or a MuJoCo
+instability ends the run without raising (``fell``, ``unstable``, and ``completed: false`` in
+the metrics); the arrays then cover the steps simulated. Reruns are bit-identical (fresh model
+and data, seeded noise).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..friction import mean_radius_rectangle
+from ..io import write_json, write_npz
+from ..planner import GaitPlan
+from . import contact
+from .controllers import OpenLoopPlayback, joint_reference
+from .estimator import LegKinematics, StateEstimator
+from .metrics import METRIC_KEYS, compute_metrics
+from .model import build_model
+from .plant import Plant
+from .sensors import SensorModel
+from .stabilizer import Stabilizer
+
+__all__ = ["simulate", "SimResult", "METRIC_KEYS", "ARRAY_NAMES"]
+
+PROGRESS_EVERY = 100  # [steps] between progress callbacks
+
+ARRAY_NAMES = (
+    "t",
+    "plan_index",
+    "zmp_measured",
+    "zmp_ref",
+    "zmp_pads",
+    "sole_mz",
+    "sole_mz_feet",
+    "mz_permissible",
+    "mz_required",
+    "yaw_deg",
+    "trunk_tilt_deg",
+    "base_pos",
+    "ankle_pos",
+    "foot_yaw_deg",
+    "foot_yaw_slip_deg",
+    "normal_force",
+    "support",
+    "q",
+    "q_ref",
+    "actuator_force",
+)
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """The simulated walk, one sample per simulation step (n steps; fewer than the plan's
+    samples after a fall, more when the stabilizer's lift-offs waited). World frame, SI units;
+    arrays are read-only.
+
+    Attributes:
+        t: (n,) simulated time, s.
+        plan_index: (n,) the plan sample each step played.
+        zmp_measured: (n, 2) ZMP from the two ankle F/T sensors, m (NaN: no foot loaded).
+        zmp_ref: (n, 2) the plan's reference ZMP at ``plan_index``, m.
+        zmp_pads: (n, 2) CoP of all pad contact forces (ground truth), m.
+        sole_mz: (n,) floor yaw moment on the planned support sole(s), N*m.
+        sole_mz_feet: (n, 2) per foot (left, right), about its own ankle, N*m.
+        mz_permissible: (n,) μ_s·N·r̄ of the planned support, N*m.
+        mz_required: (n,) the plan's required yaw moment (Eq. 9), N*m.
+        yaw_deg: (n,) trunk yaw (IMU, ground truth), deg.
+        trunk_tilt_deg: (n, 2) trunk roll and pitch (Z-Y-X Euler), deg.
+        base_pos: (n, 3) pelvis, m. ankle_pos: (n, 2, 3) ankle centres, m.
+        foot_yaw_deg: (n, 2) each sole's yaw, deg.
+        foot_yaw_slip_deg: (n, 2) each foot's yaw since it was loaded, deg (NaN unloaded).
+        normal_force: (n, 2) pad normal force per foot, N.
+        support: (n,) the plan's support phase at ``plan_index`` (0 double, 1 left, 2 right).
+        q, q_ref: (n, 12) measured and planned joint angles, rad (``plan.joint_names``).
+        actuator_force: (n, 12) servo torques, N*m.
+        controller: the stabilizer's own series (empty in open loop): ``zmp_desired`` (n, 2),
+            ``dcm_error`` (n, 2), ``com_offset`` (n, 2), ``foot_dz`` (n, 2), ``foot_dtheta``
+            (n, 2, 2), ``com_estimated`` (n, 3), ``contact`` (n, 2), ``waiting`` (n,).
+        metrics: scalar results (:mod:`antislip.sim.metrics` and :func:`simulate`).
+    """
+
+    t: np.ndarray
+    plan_index: np.ndarray
+    zmp_measured: np.ndarray
+    zmp_ref: np.ndarray
+    zmp_pads: np.ndarray
+    sole_mz: np.ndarray
+    sole_mz_feet: np.ndarray
+    mz_permissible: np.ndarray
+    mz_required: np.ndarray
+    yaw_deg: np.ndarray
+    trunk_tilt_deg: np.ndarray
+    base_pos: np.ndarray
+    ankle_pos: np.ndarray
+    foot_yaw_deg: np.ndarray
+    foot_yaw_slip_deg: np.ndarray
+    normal_force: np.ndarray
+    support: np.ndarray
+    q: np.ndarray
+    q_ref: np.ndarray
+    actuator_force: np.ndarray
+    controller: dict[str, np.ndarray] = field(default_factory=dict)
+    metrics: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def fell(self) -> bool:
+        """True when the robot fell (pelvis too low or trunk tilted too far)."""
+        return bool(self.metrics.get("fell"))
+
+    @property
+    def completed(self) -> bool:
+        """True when the whole plan was played without a fall or an instability."""
+        return bool(self.metrics.get("completed"))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The time series by name (what ``sim.npz`` holds; the controller's as ``ctrl_*``)."""
+        out = {k: getattr(self, k) for k in ARRAY_NAMES}
+        out.update({f"ctrl_{k}": v for k, v in self.controller.items()})
+        return out
+
+    def save(self, out_dir: str | Path) -> tuple[Path, Path]:
+        """Write ``sim.npz`` and ``metrics.json`` into ``out_dir`` (created if needed).
+
+        Each file goes to a temporary file in ``out_dir`` first and is renamed into place, so a
+        failure never leaves a partial output file. Returns the two paths.
+        """
+        out = Path(out_dir)
+        return write_npz(out / "sim.npz", self.arrays()), write_json(
+            out / "metrics.json", self.metrics
+        )
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+def simulate(
+    plan: GaitPlan,
+    *,
+    mu: float | None = None,
+    kp: float | None = None,
+    kv: float | None = None,
+    feedforward: str | None = None,
+    compensate_pads: bool | None = None,
+    control: str | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimResult:
+    """Play ``plan`` on the MuJoCo robot of ``plan.config`` (see the module docstring).
+
+    Args:
+        plan: from :func:`antislip.plan`; its ``dt`` must equal ``config.sim.timestep``.
+        mu: floor/pad friction coefficient (-); default ``ground.mu_static``.
+        kp: servo stiffness, N*m/rad; default ``sim.kp``.
+        kv: servo damping, N*m*s/rad; default ``sim.kv``.
+        feedforward: ``none`` or ``inverse_dynamics`` (:mod:`antislip.sim.controllers`);
+            default ``sim.feedforward``.
+        compensate_pads: with ``inverse_dynamics``, also lengthen each loaded leg by its pads'
+            planned compression; ignored with ``none``; default ``sim.compensate_pads``.
+        control: ``stabilized`` or ``open_loop``; default ``sim.control``.
+        progress: called with the fraction of the plan played (0..1) every 100 steps and at
+            the end.
+
+    Returns:
+        :class:`SimResult`. ``metrics`` holds those of :mod:`antislip.sim.metrics` and:
+        ``control``, ``state``; ``fall_time_s``, ``instability``; ``samples_planned``,
+        ``samples_simulated``; ``max_joint_tracking_error_rad``; ``realtime_factor``
+        (simulated time / wall time of the stepping loop), ``steps_per_s``, ``sim_time_s``,
+        ``wall_time_s`` (the stepping loop), ``setup_time_s`` (model, feed-forward,
+        controller); ``max_abs_feedforward_nm``; and the settings used.
+
+    Raises:
+        ValueError: ``plan.q`` has the wrong shape or non-finite values, or the plan's dt is not
+            ``sim.timestep``. A fall or a MuJoCo instability never raises (see ``metrics``).
+    """
+    t_setup = time.perf_counter()
+    cfg = plan.config
+    over: dict[str, Any] = {}
+    if kp is not None:
+        over["sim.kp"] = float(kp)
+    if kv is not None:
+        over["sim.kv"] = float(kv)
+    if feedforward is not None:
+        over["sim.feedforward"] = feedforward
+    if compensate_pads is not None:
+        over["sim.compensate_pads"] = bool(compensate_pads)
+    if control is not None:
+        over["sim.control"] = control
+    if over:
+        cfg = cfg.with_overrides(over)
+    sim = cfg.sim
+    dt = float(plan.dt)
+    if abs(dt - sim.timestep) > 1e-12:
+        raise ValueError(f"plan dt {dt} s differs from sim.timestep {sim.timestep} s")
+    mu_used = cfg.ground.mu_static if mu is None else float(mu)
+    pads_used = sim.compensate_pads and sim.feedforward == "inverse_dynamics"
+    nominal = build_model(cfg, mu=mu_used)
+    ref = joint_reference(
+        plan,
+        nominal,
+        feedforward_mode=sim.feedforward,
+        compensate_pads=pads_used,
+        kp=sim.kp,
+        kv=sim.kv,
+    )
+    names = tuple(plan.joint_names)
+    n_plan = plan.t.size
+    sole = cfg.robot.sole
+    sole_half = contact.covered_half_lengths(sole.length, sole.width, sim.pads_nx, sim.pads_ny)
+    stabilized = sim.control == "stabilized"
+    if stabilized:
+        st = sim.stabilizer
+        n_max = n_plan + len(plan.timeline.swings) * int(round(st.liftoff_wait_max / dt))
+        est = StateEstimator(
+            LegKinematics(nominal, names),
+            dt,
+            cfg.planner.gravity,
+            -cfg.robot.geometry.ankle_height,
+            plan.pelvis[0] + np.array([0.0, 0.0, ref.lift0]),
+            attitude_time=sim.estimator.attitude_time,
+            velocity_time=sim.estimator.velocity_time,
+            position_time=sim.estimator.position_time,
+            contact_force_n=st.contact_force_n,
+        )
+        ctrl = Stabilizer(plan, ref, est, cfg, n_max, sole_half)
+    else:
+        n_max = n_plan
+        ctrl = OpenLoopPlayback(ref)
+    plant = Plant(cfg, nominal, names, n_max, mu_used)
+    plant.reset(ref.q[0], plan.pelvis[0], ref.lift0, ref.ctrl(0))
+    sensors = SensorModel(plant.layout, sim.noise, sim.latency_steps)
+    truth = sim.state == "ground_truth"
+    setup = time.perf_counter() - t_setup
+
+    why: str | None = None
+    t0 = time.perf_counter()
+    for k in range(n_max):
+        reading = sensors.read(plant.sensordata) if stabilized else None
+        u = ctrl.command(k, reading, plant.truth() if truth else None)
+        why = plant.step(u, ctrl.plan_index)
+        if why is not None or ctrl.done:
+            break
+        if progress is not None and k % PROGRESS_EVERY == 0:
+            progress(ctrl.plan_index / n_plan)
+    if why is None:
+        why = plant.final_check()
+    wall = time.perf_counter() - t0
+    fell = why == "fell"
+    instability = None if fell else why
+    rec = plant.recording()
+    n = rec.n
+    if progress is not None:
+        progress((int(rec.plan_index[-1]) + 1) / n_plan if n else 0.0)
+
+    metrics, series = compute_metrics(
+        rec,
+        plan,
+        sole_half=sole_half,
+        rbar_m=mean_radius_rectangle(sole.length, sole.width),
+        joint_names=names,
+        torque_limit_nm=plant.tau_max,
+        velocity_limit_rad_s=plant.v_max,
+        fell=fell,
+        unstable=instability is not None,
+    )
+    log = {k: v[:n] for k, v in ctrl.log().items()}  # one row per recorded step
+    if log and n:  # the stabilizer's effort: how far it moved the CoM and turned the feet
+        on = rec.pad_force[:, :, 2] > 0.0
+        dth = np.linalg.norm(log["foot_dtheta"], axis=2)[on]
+        metrics["stabilizer_com_offset_rms_m"] = float(
+            np.sqrt(np.mean(np.sum(log["com_offset"] ** 2, axis=1)))
+        )
+        metrics["stabilizer_com_offset_max_m"] = float(np.max(np.abs(log["com_offset"])))
+        metrics["stabilizer_foot_rotation_rms_rad"] = (
+            float(np.sqrt(np.mean(dth**2))) if dth.size else 0.0
+        )
+        metrics["plan_waits"] = int(np.sum(np.diff(log["waiting"].astype(int)) == 1))
+    q_plan = np.asarray(plan.q)[rec.plan_index]
+    sim_time = n * dt
+    metrics.update(
+        {
+            "case": plan.case,
+            "control": sim.control,
+            "state": sim.state if stabilized else None,
+            "mass_distribution": cfg.robot.mass_distribution,
+            "mu": mu_used,
+            "kp": sim.kp,
+            "kv": sim.kv,
+            "feedforward": sim.feedforward,
+            "compensate_pads": bool(pads_used),
+            "samples_planned": int(n_plan),
+            "samples_simulated": int(n),
+            "fall_time_s": sim_time if fell else None,
+            "instability": instability,
+            "max_joint_tracking_error_rad": float(np.max(np.abs(rec.q - q_plan))) if n else None,
+            "max_abs_feedforward_nm": float(np.max(np.abs(ref.tau_ff))),
+            "realtime_factor": sim_time / wall if wall > 0 else float("inf"),
+            "steps_per_s": n / wall if wall > 0 else float("inf"),
+            "sim_time_s": sim_time,
+            "wall_time_s": wall,
+            "setup_time_s": setup,
+        }
+    )
+    arrays = {
+        "t": np.arange(n) * dt,
+        "plan_index": rec.plan_index,
+        "base_pos": rec.base_pos,
+        "ankle_pos": rec.ankle_pos,
+        "normal_force": rec.pad_force[:, :, 2],
+        "q": rec.q,
+        "q_ref": q_plan,
+        "actuator_force": rec.actuator_force,
+        **{k: series[k] for k in ARRAY_NAMES if k in series},
+    }
+    return SimResult(
+        **{k: _readonly(arrays[k]) for k in ARRAY_NAMES},
+        controller={k: _readonly(v) for k, v in log.items()},
+        metrics=metrics,
+    )

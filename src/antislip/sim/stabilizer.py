@@ -1,0 +1,333 @@
+"""Balance stabilizer of a position-controlled humanoid, reading only the robot's sensors.
+
+The plan (:class:`antislip.planner.GaitPlan`) gives the reference: the pendulum CoM c_ref, the
+whole-robot ZMP p_ref, the feet and the joints. At each control step (``sim.timestep``) the
+stabilizer reads the IMU, the ankle F/T sensors and the encoders, estimates the floating base
+(:mod:`antislip.sim.estimator`) and corrects the reference so that the robot keeps its balance.
+It corrects balance only, never heading: the trunk's and the feet's yaw are what the study
+measures, so no yaw error is fed back, and the reference is re-anchored to the support foot's
+*measured* pose (position and yaw) at each lift-off, so the walk follows the robot's actual
+heading.
+
+1. **DCM feedback** (Englsberger, Ott & Albu-Schäffer 2015, "Three-dimensional bipedal walking
+   control based on divergent component of motion"; Kajita et al. 2010, "Biped walking
+   stabilization based on linear inverted pendulum tracking"). With ω = √(g / z_c) and the
+   pendulum CoM c (the plan's: the pelvis plus a fixed offset), the DCM ξ = c + ċ/ω obeys
+   ξ̇ = ω(ξ − p_pend). The desired pendulum ZMP
+
+       p_pend,d = p_pend,ref + (1 + k_ξ/ω)(ξ̂ − ξ_ref)
+
+   gives the error dynamics δξ̇ = −k_ξ δξ. The swing leg follows its plan, so the whole robot's
+   ZMP moves by m_pend / m_total of the pendulum's: p_d = p_ref + (m_pend/m_total) δp_pend,d.
+2. **ZMP distribution** (Caron et al. 2019, "Stair climbing stabilization of the HRP-4 humanoid
+   robot using whole-body admittance control", Sec. IV): in single support the support foot
+   takes p_d; in double support the normal force is split by the position of p_d along the line
+   between the ankles (share α to the left foot) and each foot's CoP target is its ankle shifted
+   by p_d's offset from that line. Every CoP target is clamped inside its sole, less
+   ``zmp_margin``; p_d becomes the force-weighted mean of the clamped targets.
+3. **CoM admittance in position control.** A position-controlled robot realises the ZMP
+   through its CoM motion, p ≈ c − c̈/ω² (LIPM). The commanded CoM offset Δc (added to the
+   pelvis) therefore follows Δc̈ = ω²(δĉ − δp_pend,d) + A_c (p_meas − p_d): with a rigid robot
+   δĉ = Δc and the offset obeys (s + ω)(s + k_ξ) = 0 (stable); any real deviation (tipping,
+   compliance, a push) moves the ZMP the way the DCM law asks.
+4. **Foot damping control** (Kajita 2010, ankle torque control; Caron 2019, Eq. 8): each loaded
+   foot's measured ankle torque τ_m (floor on foot, about the ankle, from the F/T sensor) is
+   driven to the torque of its CoP target, τ_d = (r_cop,d × F)_xy, by rotating the foot against
+   the shank: Δθ̇ = −A_cop (τ_d − τ_m) − Δθ / T_leak (roll, pitch). This keeps the measured CoP
+   near the planned one (at the ankle) and the sole flat on its pads.
+5. **Foot force difference control** (Kajita 2010, Sec. 3.3): in double support the difference
+   of the two feet's normal forces is driven to the distributed one by moving the feet
+   vertically in opposite directions, Δż_L = −K_f e/2, Δż_R = +K_f e/2 with
+   e = (f_L,d − f_R,d) − (f_L − f_R), each offset leaking back with T_leak,z.
+6. **Landing and lift-off on measured contact.** Contact comes from the F/T normal force
+   (:mod:`antislip.sim.estimator`). A swing foot that touches down early (in the second half of
+   its swing) stops descending where it touched; the support switches to it only when the plan's
+   double support starts. A foot that has not touched down at its planned touch-down keeps
+   descending at ``landing_speed``, at most ``landing_depth_max`` below the plan. A foot
+   lifts off only when the other foot carries ``liftoff_load_fraction`` of the measured weight:
+   until then the plan's clock waits (at most ``liftoff_wait_max`` per lift-off).
+
+The corrections reach the joints by differential inverse kinematics about the planned
+configuration, Δq_leg = J_leg⁻¹ (Δx_foot − Δx_pelvis), with the plan's ankle Jacobians
+(:class:`antislip.sim.controllers.JointReference`). Units SI; the "plan frame" is the plan's
+world frame, mapped onto the estimated world by the support-foot anchor W (x, y, yaw).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..config import Config
+from ..planner import GaitPlan
+from .controllers import JointReference
+from .estimator import StateEstimator
+from .sensors import SensorReading
+
+__all__ = ["Stabilizer", "LOG_NAMES"]
+
+SWING_SETTLE_S = 0.03  # [s] time constant that clears a lifted foot's offsets
+#: the stabilizer's own time series (``SimResult.controller``): name -> shape of one sample
+LOG_NAMES = {
+    "zmp_desired": (2,),
+    "dcm_error": (2,),
+    "com_error": (2,),
+    "com_offset": (2,),
+    "foot_dz": (2,),
+    "foot_dtheta": (2, 2),
+    "com_estimated": (3,),
+    "contact": (2,),
+    "waiting": (),
+}
+_LOG_SIZE = sum(int(np.prod(s)) for s in LOG_NAMES.values())
+
+
+def _clamp(v: float, lo: float, hi: float) -> float:
+    return lo if v < lo else hi if v > hi else v
+
+
+class Stabilizer:
+    """The stabilizer of the module docstring.
+
+    Args:
+        plan: the plan to play.
+        ref: its joint reference (targets, feed-forward, ankle Jacobians).
+        estimator: the floating-base estimator (sensors only).
+        cfg: the configuration (``sim.stabilizer``, the robot).
+        n_max: control steps to log at most.
+        sole_half: half-lengths (x, y) of the sole's contact area, m.
+    """
+
+    name = "stabilized"
+
+    def __init__(
+        self,
+        plan: GaitPlan,
+        ref: JointReference,
+        estimator: StateEstimator,
+        cfg: Config,
+        n_max: int,
+        sole_half: tuple[float, float],
+    ) -> None:
+        st = cfg.sim.stabilizer
+        r = cfg.robot
+        self.plan, self.ref, self.est = plan, ref, estimator
+        self.dt = dt = float(plan.dt)
+        self.omega = math.sqrt(cfg.planner.gravity / r.com_height)
+        self.m_ratio = r.m_pend / r.m_total
+        self.gain_xi = 1.0 + st.dcm_gain / self.omega
+        self.hx = max(sole_half[0] - st.zmp_margin, 0.0)
+        self.hy = max(sole_half[1] - st.zmp_margin, 0.0)
+        self.a_cop = st.cop_admittance
+        self.leak_foot = dt / st.foot_leak_time
+        self.k_force = st.force_admittance
+        self.leak_h = dt / st.height_leak_time
+        self.a_com = st.com_admittance
+        self.dc_max = st.com_offset_max
+        self.settle = dt / SWING_SETTLE_S
+        self.lift_frac = st.liftoff_load_fraction
+        self.wait_max = int(round(st.liftoff_wait_max / dt))
+        self.depth_max = st.landing_depth_max
+        self.step_down = st.landing_speed * dt
+        self.o_com = np.array([0.0, 0.0, r.com_height - r.geometry.hip_height])
+        # the plan, as arrays (and lists, for scalar reads) the loop indexes
+        self.n = plan.t.size
+        self.com = plan.com[:, :2].tolist()
+        self.com_vel = plan.com_vel[:, :2].tolist()
+        self.zmp_ref = plan.zmp_ref.tolist()
+        self.ankle_xy = np.stack([plan.ankle_left[:, :2], plan.ankle_right[:, :2]])
+        self.ankle_acc = np.ascontiguousarray(
+            np.stack([plan.ankle_acc_left, plan.ankle_acc_right], axis=1)
+        )  # (N, 2, 3)
+        self.jinv = ref.jac_inv  # (N, 2, 6, 6)
+        self.u_move = ref.q + ref.kv_over_kp * ref.qd + ref.tau_ff / ref.kp  # servo targets
+        self.u_wait = ref.q + ref.tau_ff / ref.kp  # ... while the plan's clock waits
+        self.swings = plan.timeline.swings
+        swing_of = np.full((2, self.n), -1, dtype=np.int64)
+        landing = np.zeros((2, self.n), dtype=bool)
+        for s, sw in enumerate(self.swings):
+            swing_of[sw.leg, sw.k0 : sw.k0 + sw.n] = s
+            landing[sw.leg, sw.k0 + (sw.n + 1) // 2 : sw.k0 + sw.n] = True  # second half
+        self.swing_of = swing_of.T.tolist()  # [j][leg]
+        self.landing = landing.T.tolist()
+        self.liftoff = {sw.k0: s for s, sw in enumerate(self.swings)}
+        # state
+        self.j = 0
+        self._played = -1
+        self.dc = [0.0, 0.0]  # CoM (pelvis) offset, plan frame, m
+        self.dcd = [0.0, 0.0]  # its rate, m/s
+        self.dz = [0.0, 0.0]  # foot height offsets, m
+        self.dth = [[0.0, 0.0], [0.0, 0.0]]  # foot roll / pitch offsets, rad
+        self.late = [False, False]
+        self.wait = 0
+        self.W = (0.0, 0.0, 1.0, 0.0)  # plan -> estimated world: tx, ty, cos yaw, sin yaw
+        self.k = 0
+        self._log = np.full((n_max, _LOG_SIZE), np.nan)
+
+    # ------------------------------------------------------------------ helpers
+    def _anchor(self, leg: int, p_world_ankle, R_world_foot: np.ndarray, j: int) -> None:
+        """W from the support foot's measured pose against its planned pose (planned yaw 0)."""
+        yaw = math.atan2(R_world_foot[leg, 1, 0], R_world_foot[leg, 0, 0])
+        c, s = math.cos(yaw), math.sin(yaw)
+        ax, ay = self.ankle_xy[leg, j]
+        self.W = (
+            p_world_ankle[leg][0] - (c * ax - s * ay),
+            p_world_ankle[leg][1] - (s * ax + c * ay),
+            c,
+            s,
+        )
+
+    # ------------------------------------------------------------------ interface
+    @property
+    def plan_index(self) -> int:
+        return self._played
+
+    @property
+    def done(self) -> bool:
+        return self._played >= self.n - 1
+
+    def log(self) -> dict[str, np.ndarray]:
+        out, c = {}, 0
+        rows = self._log[: self.k]
+        for name, shape in LOG_NAMES.items():
+            size = int(np.prod(shape))
+            out[name] = rows[:, c : c + size].reshape((-1, *shape))
+            c += size
+        out["contact"] = out["contact"] == 1.0
+        out["waiting"] = out["waiting"] == 1.0
+        return out
+
+    def command(self, k: int, reading: SensorReading, truth=None) -> np.ndarray:
+        dt, j = self.dt, self.j
+        est = self.est.update(reading, truth, self.ankle_acc[j])
+        contact, fz = est.contact, est.fz_n
+        swing_of, landing = self.swing_of[j], self.landing[j]
+        # -- lift-off on measured load: the plan's clock waits for the other foot
+        waiting = False
+        s_lift = self.liftoff.get(j)
+        if s_lift is not None:
+            sup = 1 - self.swings[s_lift].leg
+            f_tot = max(fz[0] + fz[1], 1e-9)
+            if not (contact[sup] and fz[sup] >= self.lift_frac * f_tot) and (
+                self.wait < self.wait_max
+            ):
+                waiting = True
+                self.wait += 1
+            else:
+                self.wait = 0
+                self._anchor(sup, est.p_world_ankle, est.R_world_foot, j)
+        # -- estimated pendulum CoM and its DCM error, in the plan frame
+        tx, ty, cw, sw_ = self.W
+        oc = (est.R_world_base @ self.o_com).tolist()
+        pb, vb, om = est.p_world_base, est.v_world_base, est.omega_world
+        cwx, cwy, cwz = pb[0] + oc[0], pb[1] + oc[1], pb[2] + oc[2]
+        vwx = vb[0] + om[1] * oc[2] - om[2] * oc[1]
+        vwy = vb[1] + om[2] * oc[0] - om[0] * oc[2]
+        cx, cy = cw * (cwx - tx) + sw_ * (cwy - ty), -sw_ * (cwx - tx) + cw * (cwy - ty)
+        vx, vy = cw * vwx + sw_ * vwy, -sw_ * vwx + cw * vwy
+        rvx, rvy = (0.0, 0.0) if waiting else self.com_vel[j]
+        ccx, ccy = self.com[j]
+        dcx, dcy = cx - ccx, cy - ccy
+        dxi_x = dcx + (vx - rvx) / self.omega
+        dxi_y = dcy + (vy - rvy) / self.omega
+        zrx, zry = self.zmp_ref[j]
+        gm = self.m_ratio * self.gain_xi
+        pdx, pdy = zrx + gm * dxi_x, zry + gm * dxi_y
+        # -- ZMP distribution over the feet in contact that support (stance, or landed early)
+        stance = [i for i in (0, 1) if contact[i] and (swing_of[i] < 0 or landing[i])]
+        a = []
+        for i in (0, 1):
+            ax_, ay_ = est.p_world_ankle[i][0] - tx, est.p_world_ankle[i][1] - ty
+            a.append((cw * ax_ + sw_ * ay_, -sw_ * ax_ + cw * ay_))
+        cop_d = [(0.0, 0.0), (0.0, 0.0)]
+        share = [0.0, 0.0]
+        hx, hy = self.hx, self.hy
+        if len(stance) == 2:
+            (lx, ly), (rx, ry) = a
+            ex, ey = lx - rx, ly - ry
+            den = max(ex * ex + ey * ey, 1e-12)
+            alpha = _clamp(((pdx - rx) * ex + (pdy - ry) * ey) / den, 0.0, 1.0)
+            plx, ply = rx + alpha * ex, ry + alpha * ey
+            share = [alpha, 1.0 - alpha]
+            off = (_clamp(pdx - plx, -hx, hx), _clamp(pdy - ply, -hy, hy))
+            cop_d = [off, off]
+            pdx, pdy = plx + off[0], ply + off[1]
+        elif len(stance) == 1:
+            i = stance[0]
+            cop_d[i] = (_clamp(pdx - a[i][0], -hx, hx), _clamp(pdy - a[i][1], -hy, hy))
+            pdx, pdy = a[i][0] + cop_d[i][0], a[i][1] + cop_d[i][1]
+            share[i] = 1.0
+        # -- CoM admittance on the measured ZMP: Δc̈ = A_c (p_meas − p_d)
+        dc, dcd = self.dc, self.dcd
+        f_s = sum(fz[i] for i in stance if fz[i] > 0.0)
+        if f_s > 0.0:
+            pmx = sum(fz[i] * (a[i][0] + est.cop_foot[i][0]) for i in stance if fz[i] > 0.0)
+            pmy = sum(fz[i] * (a[i][1] + est.cop_foot[i][1]) for i in stance if fz[i] > 0.0)
+            dcd[0] += self.a_com * (pmx / f_s - pdx) * dt
+            dcd[1] += self.a_com * (pmy / f_s - pdy) * dt
+        for c in (0, 1):
+            dc[c] += dcd[c] * dt
+            if abs(dc[c]) > self.dc_max:
+                dc[c] = math.copysign(self.dc_max, dc[c])
+                dcd[c] = 0.0
+        # -- foot damping control: Δθ̇ = −A_cop (τ_d − τ_m) − Δθ / T_leak (roll, pitch)
+        dth, dz = self.dth, self.dz
+        for i in (0, 1):
+            if i in stance and share[i] > 0.0:
+                f = fz[i] if fz[i] > 0.0 else 0.0
+                cop = est.cop_foot[i]
+                e_x = f * (cop_d[i][1] - cop[1])  # τ_x,d − τ_x,m
+                e_y = -f * (cop_d[i][0] - cop[0])  # τ_y,d − τ_y,m
+                dth[i][0] -= self.a_cop[0] * e_x * dt + self.leak_foot * dth[i][0]
+                dth[i][1] -= self.a_cop[1] * e_y * dt + self.leak_foot * dth[i][1]
+            elif swing_of[i] >= 0:
+                dth[i][0] *= 1.0 - self.settle
+                dth[i][1] *= 1.0 - self.settle
+        # -- foot force difference control, in the plan's double support
+        if len(stance) == 2 and not (landing[0] or landing[1]):
+            e = (share[0] - share[1]) * f_s - (fz[0] - fz[1])
+            dz[0] -= 0.5 * self.k_force * e * dt
+            dz[1] += 0.5 * self.k_force * e * dt
+        # -- landing: a late foot keeps descending; lifting feet clear their offsets
+        prev = self.swing_of[j - 1] if j > 0 else swing_of
+        for i in (0, 1):
+            if swing_of[i] >= 0:
+                if not landing[i]:
+                    dz[i] *= 1.0 - self.settle
+            else:
+                if prev[i] >= 0:  # the planned touch-down
+                    self.late[i] = not contact[i]
+                elif contact[i]:
+                    self.late[i] = False
+                if self.late[i]:
+                    dz[i] = max(dz[i] - self.step_down, -self.depth_max)
+                elif contact[i]:
+                    dz[i] -= self.leak_h * dz[i]
+        # -- differential IK about the planned configuration: Δq = J⁻¹ (Δx_foot − Δx_pelvis)
+        dx = np.array(
+            (
+                (-dc[0], -dc[1], dz[0], dth[0][0], dth[0][1], 0.0),
+                (-dc[0], -dc[1], dz[1], dth[1][0], dth[1][1], 0.0),
+            )
+        )
+        dq = np.matmul(self.jinv[j], dx[:, :, None]).reshape(12)
+        # the corrections' own rate is not fed forward: a step in them (a touch-down, a
+        # re-anchoring) would become a torque spike through the servo damping
+        u = (self.u_wait[j] if waiting else self.u_move[j]) + dq
+        # -- log
+        if self.k < self._log.shape[0]:
+            if stance:
+                zdx, zdy = tx + cw * pdx - sw_ * pdy, ty + sw_ * pdx + cw * pdy
+            else:
+                zdx = zdy = math.nan
+            self._log[self.k] = (
+                zdx, zdy, dxi_x, dxi_y, dcx, dcy, dc[0], dc[1], dz[0], dz[1],
+                dth[0][0], dth[0][1], dth[1][0], dth[1][1], cwx, cwy, cwz,
+                float(contact[0]), float(contact[1]), float(waiting),
+            )  # fmt: skip
+        self.k += 1
+        self._played = j
+        if not waiting:
+            self.j = min(j + 1, self.n - 1)
+        return u
