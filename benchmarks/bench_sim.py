@@ -1,8 +1,13 @@
-"""Benchmark: MuJoCo walking simulation speed (steps per second, real-time factor).
+"""Benchmark: the simulation's speed, open loop against the closed loop, in one run.
 
-Simulates the default Case 1 plan (8044 steps at 1 ms) ``--repeat`` times and prints the median
-steps/s and real-time factor (sim time / wall time). Target: >= 5x real time on one core; pin it
-with ``taskset -c 0 python benchmarks/bench_sim.py``.
+Simulates the default Case 1 plan (6 strides) ``--repeat`` times in each loop, alternating, and
+prints the medians of the end-to-end wall time (what ``antislip.simulate`` takes: model build,
+feed-forward, controller setup, stepping, metrics), their ratio (target: stabilized ≤ 1.5x the
+open-loop replay), and the real-time factors (simulated time / wall time, end to end and of the
+stepping loop alone; goal ≥ 5x on one core: pin it with ``taskset -c 0``).
+
+``--strides N --memory`` also reports the peak memory (tracemalloc) per simulated second of a
+stabilized walk of N strides, against 6 strides: long walks run in the same memory per step.
 """
 
 from __future__ import annotations
@@ -10,32 +15,53 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+import tracemalloc
 
 import antislip
 from antislip.sim import simulate
 
 
+def _peak_per_s(strides: int) -> float:
+    p = antislip.plan(antislip.load_config(overrides={"gait.steps": strides}), case=1)
+    tracemalloc.start()
+    r = simulate(p)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return peak / 2**20 / (r.t.size * p.dt)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--case", type=int, default=1)
+    ap.add_argument("--memory", action="store_true", help="peak memory per simulated second")
+    ap.add_argument("--strides", type=int, default=50, help="long walk for --memory")
     args = ap.parse_args()
     p = antislip.plan(antislip.load_config(), case=args.case)
-    sps, rtf = [], []
+    wall: dict[str, list[float]] = {"open_loop": [], "stabilized": []}
+    loop_rtf: dict[str, list[float]] = {"open_loop": [], "stabilized": []}
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        res = simulate(p)
-        wall = time.perf_counter() - t0
-        n = res.t.size
-        sps.append(n / wall)
-        rtf.append(n * p.dt / wall)
-    print(f"case {args.case}: {res.t.size} steps, fell={res.fell}")
-    print(
-        f"steps per second (median of {args.repeat}, incl. model build and recording): "
-        f"{statistics.median(sps):.0f}"
-    )
-    print(f"real-time factor (median): {statistics.median(rtf):.2f}x")
-    print(f"simulator's own figure (last run): {res.metrics.get('realtime_factor'):.2f}x")
+        for ctrl in wall:
+            t0 = time.perf_counter()
+            r = simulate(p, control=ctrl)
+            wall[ctrl].append(time.perf_counter() - t0)
+            loop_rtf[ctrl].append(r.metrics["realtime_factor"])
+    sim_s = p.t.size * p.dt
+    print(f"case {args.case}: {p.t.size} steps ({sim_s:.2f} s simulated), median of {args.repeat}")
+    for ctrl in wall:
+        w = statistics.median(wall[ctrl])
+        print(
+            f"  {ctrl:10s}: {w:.3f} s end to end, {sim_s / w:.2f}x real time "
+            f"(stepping loop alone {statistics.median(loop_rtf[ctrl]):.2f}x)"
+        )
+    ratio = statistics.median(wall["stabilized"]) / statistics.median(wall["open_loop"])
+    print(f"stabilized / open loop wall time: {ratio:.2f}x (target <= 1.5x)")
+    if args.memory:
+        short, long = _peak_per_s(6), _peak_per_s(args.strides)
+        print(
+            f"peak memory per simulated second (stabilized): 6 strides {short:.2f} MiB/s, "
+            f"{args.strides} strides {long:.2f} MiB/s"
+        )
 
 
 if __name__ == "__main__":

@@ -99,6 +99,8 @@ def test_robustness_summary_orders_and_counts():
     assert s["paper_order_by_slip_in"] == 4 and s["case1_least_slip_in"] == 4
     assert s["effect"]["0.6"] == {
         "settings": 2,
+        "case3_slips_more_than_1": 2,
+        "case4_slips_more_than_2": 2,
         "quartic_slips_more_pairs": 2,
         "quartic_slips_more_strict": 0,  # Case 2 (1.0) slips more than Case 3 (0.5)
     }
@@ -131,3 +133,16 @@ def test_robustness_grid_has_nine_settings_per_floor():
     noisy = [x for x in st if x["variant"] != "exact"]
     assert all(x["overrides"]["sim.noise.force_n"] == 5.0 for x in noisy)
     assert {x["overrides"]["sim.model_error.mass_scale"] for x in noisy} == {0.9, 1.1}
+
+
+def test_studies_know_the_metric_names_without_mujoco():
+    """The case, fault and sweep modules read METRIC_KEYS from the pure-numpy metrics module;
+    importing them loads no MuJoCo (it is loaded only to simulate)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, antislip.cases, antislip.faults, antislip.sweep\n"
+        "sys.exit('mujoco' in sys.modules)"
+    )
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0

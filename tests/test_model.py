@@ -181,6 +181,8 @@ def test_servo_force_law():
 
 
 def test_servo_saturates_at_the_torque_limit_and_joints_are_limited():
+    """The model's own clamp (forcerange) is the torque limit; the plant saturates earlier,
+    in the driver (tests/test_plant.py), and keeps this one as a backstop."""
     cfg = _cfg()
     m = build_model(cfg)
     d = mujoco.MjData(m)

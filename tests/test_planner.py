@@ -156,6 +156,43 @@ def test_property_fastest_friction_plan_keeps_the_limit(step, width, mu, shank, 
     assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)
 
 
+def test_landing_phase_holds_the_foothold_and_descends_at_rest(plans):
+    """The forward motion ends landing_time before touch-down; the foot then stands over its
+    foothold, comes straight down from the clearance, and the yaw limit holds there too."""
+    for case in (1, 3):
+        p = plans[case]
+        g = p.config.gait
+        n_land = round(g.landing_time / p.dt)
+        for sw in p.timeline.swings:
+            ankle = p.ankle_left if sw.leg == 0 else p.ankle_right
+            land = slice(sw.k0 + sw.n - n_land, sw.k0 + sw.n + 1)
+            np.testing.assert_array_equal(ankle[land, 0], sw.p_to[0])
+            z = ankle[land, 2] - sw.p_to[2]
+            assert z[0] == pytest.approx(g.landing_clearance) and z[-1] == 0.0
+            assert np.all(np.diff(z) <= 1e-15)
+            acc = p.ankle_acc_left if sw.leg == 0 else p.ankle_acc_right
+            assert np.all(acc[land, 0] == 0.0)
+    p = plans[1]
+    assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)
+
+
+def test_cycle_min_is_the_friction_minimum_for_both_swings():
+    """`min` resolves to the friction swing's slip-free minimum; the quartic swing is planned at
+    that same cycle (so the cases compare at one speed)."""
+    from antislip.planner import friction_min_cycle
+
+    cfg = load_config(overrides={"gait.steps": 2})
+    c1, p1 = friction_min_cycle(cfg)
+    assert plan(cfg, case=1).summary["cycle_s"] == pytest.approx(c1)
+    assert plan(cfg, case=3).summary["cycle_s"] == pytest.approx(c1)
+    assert p1.summary["mz_ratio_max"] <= 1.0
+    # one sample less of single support is infeasible
+    r = cfg.gait.double_support_ratio
+    shorter = cfg.with_overrides({"gait.cycle": c1 - cfg.planner.dt / (1 - r)})
+    with pytest.raises(InfeasibleGait):
+        plan(shorter, case=1)
+
+
 def test_planning_never_imports_mujoco():
     import subprocess
     import sys

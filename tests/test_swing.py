@@ -9,11 +9,14 @@ from antislip import InfeasibleGait
 from antislip.swing import (
     acceleration_bounds,
     bang_coast_bang,
+    landing_samples,
+    landing_z,
     lift_z,
     max_bang_bang_distance,
     min_swing_time,
     min_swing_time_constant,
     quartic_x,
+    swing_z,
 )
 
 DT = 0.001
@@ -114,3 +117,55 @@ def test_min_swing_time_with_constant_bounds_is_the_closed_form():
     A, D = 15.0, 0.88
     t = min_swing_time(lambda T, n: (np.full(n, A), np.full(n, A)), D, DT / 4, 0.4)
     assert t == pytest.approx(min_swing_time_constant(D, A), rel=1e-5)
+
+
+# ----------------------------------------------------------------- the landing phase
+QUINTIC_TOL = 1e-9  # m, m/s, m/s² (closed-form values sampled on the grid)
+FD_TOL = 5e-3  # relative: sampled z against its own finite differences
+
+
+def test_landing_descends_at_rest_at_both_ends_by_the_quintic():
+    c, n = 0.003, 40
+    z, dz, ddz = landing_z(c, n, DT)
+    T = n * DT
+    assert z[0] == c and z[-1] == 0.0
+    for v in (dz[0], dz[-1], ddz[0], ddz[-1]):
+        assert abs(v) < QUINTIC_TOL
+    assert np.all(np.diff(z) <= 0.0)  # straight down, never up, never below the floor
+    assert np.max(np.abs(dz)) == pytest.approx(15 * c / (8 * T), rel=1e-3)  # at mid-descent
+    assert np.max(np.abs(ddz)) == pytest.approx(10 / np.sqrt(3) * c / T**2, rel=2e-2)
+    # the returned derivatives are those of z (independent check by finite differences)
+    np.testing.assert_allclose(np.gradient(z, DT)[2:-2], dz[2:-2], rtol=0, atol=FD_TOL * 0.2)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    h=st.floats(0.01, 0.08),
+    c=st.floats(0.001, 0.01),
+    n=st.integers(200, 600),
+    n_land=st.integers(10, 80),
+)
+def test_property_swing_z_lifts_lands_and_holds_the_clearance(h, c, n, n_land):
+    """The whole vertical swing: rises to h, comes down to the clearance c at rest when the
+    forward motion ends (n − n_land), then straight to the floor; never below the floor."""
+    z, dz, ddz = swing_z(h, n, DT, n_land=n_land, clearance_m=c)
+    n_x = n - n_land
+    assert z.shape == (n + 1,) and z[0] == 0.0 and z[-1] == 0.0
+    assert np.min(z) >= -1e-15 and np.max(z) == pytest.approx(h, rel=1e-9)
+    assert z[n_x] == pytest.approx(c, abs=1e-12) and abs(dz[n_x]) < 1e-12
+    assert np.all(np.diff(z[n_x:]) <= 1e-15)
+    # continuity at the join: velocity and acceleration of both pieces are 0 there
+    assert abs(ddz[n_x]) < 1e-9
+
+
+def test_lift_with_clearance_ends_at_the_clearance():
+    z, dz, ddz = lift_z(0.05, 470, DT, clearance_m=0.003)
+    assert z[-1] == 0.003 and dz[-1] == 0.0
+    assert z[235] == pytest.approx(0.05)  # the apex, mid-way
+
+
+def test_landing_samples_round_up():
+    assert landing_samples(0.04, DT) == 40
+    assert landing_samples(0.0405, DT) == 41
+    assert landing_samples(0.0, DT) == 0
+    assert swing_z(0.05, 100, DT)[0][-1] == 0.0  # no landing: the paper's lift

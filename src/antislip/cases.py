@@ -275,6 +275,8 @@ def summarize_robustness(rows: list[dict[str, Any]]) -> dict[str, Any]:
                     "order_by_total_slip": by_slip,
                     "paper_order_by_yaw": tuple(by_yaw) == PAPER_ORDER,
                     "paper_order_by_slip": tuple(by_slip) == PAPER_ORDER,
+                    "case3_slips_more_than_1": slip[3] > slip[1],
+                    "case4_slips_more_than_2": slip[4] > slip[2],
                     "quartic_slips_more_pairs": slip[3] > slip[1] and slip[4] > slip[2],
                     "quartic_slips_more_strict": min(slip[3], slip[4]) > max(slip[1], slip[2]),
                     "case3_over_case1_slip": slip[3] / slip[1] if slip[1] > 0 else None,
@@ -286,6 +288,8 @@ def summarize_robustness(rows: list[dict[str, Any]]) -> dict[str, Any]:
             ss = [s for s in settings if s["mu"] == mu]
             effect[str(mu)] = {
                 "settings": len(ss),
+                "case3_slips_more_than_1": sum(s["case3_slips_more_than_1"] for s in ss),
+                "case4_slips_more_than_2": sum(s["case4_slips_more_than_2"] for s in ss),
                 "quartic_slips_more_pairs": sum(s["quartic_slips_more_pairs"] for s in ss),
                 "quartic_slips_more_strict": sum(s["quartic_slips_more_strict"] for s in ss),
             }
@@ -433,7 +437,9 @@ def cases_markdown(
                 out.write(
                     f"On μ_s {mu}: the quartic cases slip more than the friction cases "
                     f"(3 > 1 and 4 > 2) in {e['quartic_slips_more_pairs']} of {e['settings']} "
-                    f"settings; min(3, 4) > max(1, 2) in {e['quartic_slips_more_strict']}.\n"
+                    f"settings (3 > 1 in {e['case3_slips_more_than_1']}, 4 > 2 in "
+                    f"{e['case4_slips_more_than_2']}); min(3, 4) > max(1, 2) in "
+                    f"{e['quartic_slips_more_strict']}.\n"
                 )
             out.write("\nZMP compensation (medians over the completed walks):\n\n")
             out.write(

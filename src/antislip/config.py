@@ -153,16 +153,16 @@ class TorqueLimits:
     Defaults: 1.3x the largest inverse-dynamics torque of the four default plans (Cases 1-4, the
     Table 1 robot; ``python benchmarks/bench_actuators.py`` prints those peaks), rounded up to
     10 N*m. The hip pitch, knee and ankle pitch swing a 10 kg shank at up to 15 m/s^2; their
-    350-500 N*m are the class of a heavy-legged 70 kg humanoid's harmonic-drive joints (the
+    330-500 N*m are the class of a heavy-legged 70 kg humanoid's harmonic-drive joints (the
     paper's premise: powerful, heavy legs).
     """
 
     hip_yaw: float = _rule("positive", default=60.0)
-    hip_roll: float = _rule("positive", default=210.0)
+    hip_roll: float = _rule("positive", default=150.0)
     hip_pitch: float = _rule("positive", default=500.0)
-    knee: float = _rule("positive", default=350.0)
-    ankle_pitch: float = _rule("positive", default=380.0)
-    ankle_roll: float = _rule("positive", default=100.0)
+    knee: float = _rule("positive", default=330.0)
+    ankle_pitch: float = _rule("positive", default=390.0)
+    ankle_roll: float = _rule("positive", default=50.0)
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,8 @@ sole that carries load and only rocks on an edge keeps its yaw.
   ``unstable``: MuJoCo warned or the state went non-finite. A run that ends early is never a
   completed walk.
 - ``torque_saturation_frac``: per joint, the fraction of steps its actuator was at its torque
-  limit; ``velocity_saturation_frac``: ... above its speed limit. ``*_max_frac``: the largest.
+  limit (above ``SATURATED`` of it); ``velocity_saturation_frac``: ... above its speed limit.
+  ``*_max_frac``: the largest.
 
 The older metrics keep their meaning: IMU yaw (``max_abs_yaw_deg``, ``final_yaw_deg``); the
 F/T-sensor ZMP against the plan's reference over planned single support, leaving out
@@ -52,6 +53,7 @@ __all__ = [
     "LOAD_FRACTION",
     "FT_MIN_FZ",
     "TOUCHDOWN_SKIP_S",
+    "SATURATED",
     "Recording",
     "loaded_intervals",
     "yaw_slip",
@@ -63,6 +65,7 @@ __all__ = [
 LOAD_FRACTION = 0.05  # [-] of the robot's weight: a foot above it is loaded
 FT_MIN_FZ = 20.0  # [N] a foot enters the F/T ZMP only with at least this normal force
 TOUCHDOWN_SKIP_S = 0.040  # [s] ZMP-error metrics leave out this long after each touch-down
+SATURATED = 0.99  # [-] of its torque limit: an actuator above this counts as saturated
 
 #: The headline metrics of a run (the case tables, sweep rows).
 METRIC_KEYS = (
@@ -313,7 +316,9 @@ def compute_metrics(
         ratio = np.abs(sole_mz[ss_ok]) / mz_perm[ss_ok]
 
     # actuator saturation
-    tau_sat = np.abs(rec.actuator_force) >= np.asarray(torque_limit_nm) * (1.0 - 1e-6)
+    # at the limit (the driver saturates the PD torque of the state at the start of each step;
+    # the implicit damping over the step may end a hair away from it)
+    tau_sat = np.abs(rec.actuator_force) >= np.asarray(torque_limit_nm) * SATURATED
     vel_sat = np.abs(rec.qd) > np.asarray(velocity_limit_rad_s)
     tsf = tau_sat.mean(axis=0) if n else np.zeros(len(joint_names))
     vsf = vel_sat.mean(axis=0) if n else np.zeros(len(joint_names))

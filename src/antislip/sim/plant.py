@@ -8,9 +8,14 @@ that only the metrics read.
 Actuators
 ---------
 Each joint's servo gives τ = kp·(u − q) − kv·q̇ (MuJoCo's position actuator with damping,
-:mod:`antislip.sim.model`), clipped to ±``torque_limit_nm`` (``forcerange``). Above its speed
-limit a motor can only brake: while q̇ > v_max the upper torque bound is 0, while q̇ < −v_max
-the lower one (set each step from the joint's speed). Joint ranges are MuJoCo joint limits.
+:mod:`antislip.sim.model`), saturated at ±``torque_limit_nm``. Above its speed limit a motor
+can only brake: while q̇ > v_max the upper torque bound is 0, while q̇ < −v_max the lower one.
+The saturation is the motor driver's: each step the PD torque of the state at the start of
+the step is clipped to those bounds and the target moved to give exactly that torque,
+u = q + (clip(τ) + kv q̇)/kp. MuJoCo's own actuator clamp (``forcerange``) would do the same
+but drop the damping from its implicit integration while clamped, and a stiff, light joint
+(a foot, kv/I of 10⁴/s at 1 ms) then chatters between the two regimes at the limit; it stays
+as a backstop at 1.5x the limit. Joint ranges are MuJoCo joint limits.
 
 Faults (each off by default, ``sim.*``)
 ---------------------------------------
@@ -50,7 +55,9 @@ from .metrics import FT_MIN_FZ, Recording
 from .model import SIDES, foot_body_name, sensor_name, trunk_body_name
 from .sensors import SensorLayout
 
-__all__ = ["Plant", "quat_to_mat"]
+__all__ = ["Plant", "quat_to_mat", "SATURATION_BACKSTOP"]
+
+SATURATION_BACKSTOP = 1.5  # [-] MuJoCo's forcerange, in units of the torque limit
 
 _BAD_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -277,8 +284,12 @@ class Plant:
         self.tau_max = np.array(acts.per_joint("torque_limit_nm"), dtype=float)
         self.v_max = np.array(acts.per_joint("velocity_limit_rad_s"), dtype=float)
         self._ctrl = np.zeros(m.nu)
-        self._lo = np.empty(m.nu)
-        self._hi = np.empty(m.nu)
+        self.kp = m.actuator_gainprm[self.act_ids, 0].copy()
+        self.kv = -m.actuator_biasprm[self.act_ids, 2].copy()
+        # MuJoCo's own clamp (forcerange) only as a backstop: a clamped actuator loses its
+        # implicit damping, and a stiff, light joint then chatters between the two regimes
+        m.actuator_forcerange[self.act_ids, 0] = -SATURATION_BACKSTOP * self.tau_max
+        m.actuator_forcerange[self.act_ids, 1] = SATURATION_BACKSTOP * self.tau_max
         self.trunk = m.body(trunk_body_name()).id
         adr = lambda nm: int(m.sensor_adr[m.sensor(nm).id])  # noqa: E731
         self.layout = SensorLayout(
@@ -354,12 +365,14 @@ class Plant:
             d.xfrc_applied[self.trunk, :3] = self.push_f
         elif k == self.push_k[1]:
             d.xfrc_applied[self.trunk, :3] = 0.0
-        # motors: torque limits, and no driving torque above the speed limit
-        v = d.qvel[self.dof]
-        self._hi[self.act_ids] = np.where(v > self.v_max, 0.0, self.tau_max)
-        self._lo[self.act_ids] = np.where(v < -self.v_max, 0.0, -self.tau_max)
-        m.actuator_forcerange[:, 0] = self._lo
-        m.actuator_forcerange[:, 1] = self._hi
+        # motors: the driver saturates the PD torque at the limits (no driving torque above
+        # the speed limit) by saturating the target, u = q + (clip(τ) + kv q̇) / kp
+        q, v = d.qpos[self.qadr], d.qvel[self.dof]
+        hi = np.where(v > self.v_max, 0.0, self.tau_max)
+        lo = np.where(v < -self.v_max, 0.0, -self.tau_max)
+        tau = self.kp * (ctrl - q) - self.kv * v
+        if np.any(tau > hi) or np.any(tau < lo):
+            ctrl = q + (np.clip(tau, lo, hi) + self.kv * v) / self.kp
         self._ctrl[self.act_ids] = ctrl
         d.ctrl[:] = self._ctrl
         mujoco.mj_step(m, d)

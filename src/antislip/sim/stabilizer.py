@@ -25,28 +25,39 @@ heading.
    between the ankles (share α to the left foot) and each foot's CoP target is its ankle shifted
    by p_d's offset from that line. Every CoP target is clamped inside its sole, less
    ``zmp_margin``; p_d becomes the force-weighted mean of the clamped targets.
-3. **CoM admittance in position control.** A position-controlled robot realises the ZMP
-   through its CoM motion, p ≈ c − c̈/ω² (LIPM). The commanded CoM offset Δc (added to the
-   pelvis) therefore follows Δc̈ = ω²(δĉ − δp_pend,d) + A_c (p_meas − p_d): with a rigid robot
-   δĉ = Δc and the offset obeys (s + ω)(s + k_ξ) = 0 (stable); any real deviation (tipping,
-   compliance, a push) moves the ZMP the way the DCM law asks.
+3. **CoM admittance** (Caron 2019, Sec. IV-D). A stiff position-controlled robot on flat feet
+   follows its commanded motion, so its ZMP is that of the commanded motion: the ZMP moves
+   only when the commanded CoM does, p ≈ c − c̈/ω². The commanded CoM offset Δc (added to the
+   pelvis) therefore follows the *measured* ZMP error, Δc̈ = A_c (p_meas − p_d): if the
+   floor pushes ahead of where the DCM law wants it, the CoM accelerates forward, which moves
+   the ZMP back. With the measured ZMP only what the contacts can realise moves the CoM. (The
+   LIPM's own inverse, Δc̈ = ω²(δĉ − δp_pend,d), would track p_d without measuring it, but
+   a desired ZMP that no contact can give, a foot not yet down, then accelerates the command
+   away, and it drives the robot's sway on its sole pads (~3 Hz): it falls in every case
+   tried. A_c above ~ω²·m/m_pend (~20/s²) meets the same sway; 5/s² is the default.)
 4. **Foot damping control** (Kajita 2010, ankle torque control; Caron 2019, Eq. 8): each loaded
    foot's measured ankle torque τ_m (floor on foot, about the ankle, from the F/T sensor) is
    driven to the torque of its CoP target, τ_d = (r_cop,d × F)_xy, by rotating the foot against
    the shank: Δθ̇ = −A_cop (τ_d − τ_m) − Δθ / T_leak (roll, pitch). This keeps the measured CoP
-   near the planned one (at the ankle) and the sole flat on its pads.
+   near its target and the sole flat on its pads. Its default admittance is small: moving the
+   CoP off the ankle lowers the sole's yaw friction (a CoP 50 mm forward leaves ~0.6 μN r̄), and
+   at twice the default the 50-stride Case 1 walk slips 10x more (0.105° against 0.010°).
 5. **Foot force difference control** (Kajita 2010, Sec. 3.3): in double support the difference
    of the two feet's normal forces is driven to the distributed one by moving the feet
    vertically in opposite directions, Δż_L = −K_f e/2, Δż_R = +K_f e/2 with
    e = (f_L,d − f_R,d) − (f_L − f_R), each offset leaking back with T_leak,z.
 6. **Landing and lift-off on measured contact.** Contact comes from the F/T normal force
-   (:mod:`antislip.sim.estimator`). A swing foot that touches down early (in the second half of
-   its swing) stops descending where it touched; the support switches to it only when the plan's
-   double support starts. A foot that has not touched down at its planned touch-down keeps
-   descending at ``landing_speed``, at most ``landing_depth_max`` below the plan. A foot
-   lifts off only when the other foot carries ``liftoff_load_fraction`` of the measured weight:
-   until then the plan's clock waits (at most ``liftoff_wait_max`` per lift-off).
+   (:mod:`antislip.sim.estimator`, the swinging foot's own inertia taken out). A foot that
+   touches down early (in the second half of its swing) supports from that instant: the ZMP
+   distribution uses it, while it finishes the plan's last millimetres of vertical descent (the
+   plan's landing phase: its forward motion is over, so an early contact has no speed along the
+   floor). A foot that has not touched down at its planned touch-down keeps descending at
+   ``landing_speed``, at most ``landing_depth_max`` below the plan. A foot lifts off only when
+   the other foot carries ``liftoff_load_fraction`` of the measured weight: until then the
+   plan's clock waits (at most ``liftoff_wait_max`` per lift-off).
 
+The rate of the corrections is not fed to the servos' damping: a step in them (at a
+touch-down, a re-anchoring) would become a torque spike of kv·Δq/dt.
 The corrections reach the joints by differential inverse kinematics about the planned
 configuration, Δq_leg = J_leg⁻¹ (Δx_foot − Δx_pelvis), with the plan's ankle Jacobians
 (:class:`antislip.sim.controllers.JointReference`). Units SI; the "plan frame" is the plan's
