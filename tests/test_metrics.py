@@ -378,7 +378,7 @@ def test_torque_saturation_fraction_per_joint(tiny_plan):
     tau[: k // 2, joint] = limits[joint]  # at the limit, both signs count
     tau[k // 2 : k, joint] = -limits[joint]
     tau[k : 2 * k, joint] = 0.9 * limits[joint]  # below the limit: not saturated
-    tau[:, 2] = 0.99 * limits[2]  # another joint close to, but never at, its limit
+    tau[:, 2] = 0.98 * limits[2]  # another joint close to, but below SATURATED of its limit
     m, _ = _metrics(tiny_plan, _mirror(tiny_plan, actuator_force=tau))
     frac = m["torque_saturation_frac"]
     name = tiny_plan.joint_names[joint]

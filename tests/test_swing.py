@@ -151,7 +151,8 @@ def test_property_swing_z_lifts_lands_and_holds_the_clearance(h, c, n, n_land):
     z, dz, ddz = swing_z(h, n, DT, n_land=n_land, clearance_m=c)
     n_x = n - n_land
     assert z.shape == (n + 1,) and z[0] == 0.0 and z[-1] == 0.0
-    assert np.min(z) >= -1e-15 and np.max(z) == pytest.approx(h, rel=1e-9)
+    # the apex, exactly h when it falls on a sample (n − n_land even), a hair below otherwise
+    assert np.min(z) >= -1e-15 and h * (1 - 1e-3) <= np.max(z) <= h
     assert z[n_x] == pytest.approx(c, abs=1e-12) and abs(dz[n_x]) < 1e-12
     assert np.all(np.diff(z[n_x:]) <= 1e-15)
     # continuity at the join: velocity and acceleration of both pieces are 0 there

@@ -110,7 +110,7 @@ def _row(case: int, control: str, p: GaitPlan, metrics: dict[str, Any]) -> dict[
         "zmp_compensation": CASES[case][1],
     }
     row.update({k: metrics.get(k) for k in METRIC_KEYS})
-    row.update({k: metrics.get(k) for k in _EFFORT_KEYS})
+    row.update({k: metrics.get(k) for k in (*_EFFORT_KEYS, "strides_planned", "plan_wait_s")})
     row["signed_max_yaw_deg"] = metrics.get("signed_max_yaw_deg")
     row["paper_max_yaw_deg"] = PAPER_RESULTS[case]["max_yaw_deg"]
     row["paper_final_yaw_deg"] = PAPER_RESULTS[case]["final_yaw_deg"]

@@ -1,0 +1,173 @@
+robot:
+  mass:
+    trunk: 30.0
+    thigh: 10.0
+    shank_foot: 10.0
+  com_height: 0.7
+  sole:
+    length: 0.25
+    width: 0.15
+    polygon: null
+  mass_distribution: distributed
+  geometry:
+    thigh_length: 0.38
+    shank_length: 0.38
+    ankle_height: 0.08
+    hip_width: 0.172
+    hip_height: 0.72
+  segments:
+    thigh_com_fraction: 0.4
+    shank_com_fraction: 0.4
+    foot_mass_fraction: 0.2
+    foot_com:
+    - 0.03
+    - 0.0
+    - -0.04
+    trunk_com:
+    - -0.054650404085117864
+    - 0.0
+    - 0.05199999999999997
+    trunk_inertia:
+    - 0.625
+    - 0.55625
+    - 0.38125000000000003
+    thigh_inertia:
+    - 0.12933333333333333
+    - 0.12933333333333333
+    - 0.018
+    shank_inertia:
+    - 0.10126666666666667
+    - 0.10126666666666667
+    - 0.010000000000000002
+    foot_inertia:
+    - 0.004166666666666667
+    - 0.010833333333333334
+    - 0.014166666666666666
+  actuators:
+    torque_limit_nm:
+      hip_yaw: 60.0
+      hip_roll: 150.0
+      hip_pitch: 500.0
+      knee: 330.0
+      ankle_pitch: 390.0
+      ankle_roll: 50.0
+    velocity_limit_rad_s:
+      hip_yaw: 8.0
+      hip_roll: 8.0
+      hip_pitch: 8.0
+      knee: 8.0
+      ankle_pitch: 8.0
+      ankle_roll: 8.0
+    position_limit_rad:
+      hip_yaw:
+      - -0.5
+      - 0.5
+      hip_roll:
+      - -0.5
+      - 0.5
+      hip_pitch:
+      - -2.0
+      - 0.8
+      knee:
+      - 0.0
+      - 2.4
+      ankle_pitch:
+      - -1.2
+      - 0.8
+      ankle_roll:
+      - -0.5
+      - 0.5
+gait:
+  step_length: 0.4858570113163185
+  step_width: 0.172
+  steps: 6
+  cycle: 0.7042105263157895
+  double_support_ratio: 0.05
+  step_height: 0.02928064671972095
+  swing_x: friction
+  zmp_compensation: true
+  closing_step: true
+  landing_time: 0.04
+  landing_clearance: 0.003
+ground:
+  mu_static: 0.75
+  mu_design: 0.5
+planner:
+  dt: 0.001
+  preview_horizon: 1.6
+  q_e: 1.0
+  r: 1.0e-10
+  t_stand: 1.8
+  t_start_shift: 0.6
+  t_final_ds: 1.0
+  t_end_stand: 1.0
+  gravity: 9.81
+  model: multibody
+  mb_tol: 0.002
+  mb_iterations: 12
+  mpend_iterations: 30
+  mpend_tol: 0.001
+sim:
+  control: stabilized
+  state: estimated
+  timestep: 0.001
+  kp: 40000.0
+  kv: 800.0
+  armature: 0.05
+  joint_damping: 1.0
+  pads_nx: 5
+  pads_ny: 5
+  fall_height: 0.45
+  fall_tilt_deg: 30.0
+  feedforward: inverse_dynamics
+  compensate_pads: true
+  latency_steps: 0
+  push:
+    time: 0.0
+    force:
+    - 0.0
+    - 0.0
+    - 0.0
+    duration: 0.0
+  floor_change:
+    time: null
+    mu_static: null
+  model_error:
+    mass_scale: 1.0
+  noise:
+    seed: 0
+    imu_rad: 0.0
+    gyro_rad_s: 0.0
+    force_n: 0.0
+    torque_nm: 0.0
+    encoder_rad: 0.0
+  stabilizer:
+    dcm_gain: 2.0
+    zmp_margin: 0.02
+    cop_admittance:
+    - 0.001
+    - 0.001
+    foot_leak_time: 0.5
+    force_admittance: 0.0002
+    height_leak_time: 0.5
+    com_admittance: 5.0
+    com_offset_max: 0.1
+    contact_force_n: 40.0
+    liftoff_load_fraction: 0.5
+    liftoff_wait_max: 0.15
+    landing_depth_max: 0.015
+    landing_speed: 0.1
+  estimator:
+    attitude_time: 0.2
+    velocity_time: 0.03
+    position_time: 0.01
+fastest:
+  step_length_min: 0.25
+  step_length_max: 0.6
+  double_support_min: 0.05
+  double_support_max: 0.3
+  step_height_min: 0.02
+  step_height_max: 0.08
+  zmp_margin: 0.02
+  knee_margin_rad: 0.15
+  max_evaluations: 60

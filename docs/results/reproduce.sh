@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Regenerates every file of docs/results/ (about 30 minutes on 2 cores). Usage:
+#   bash docs/results/reproduce.sh OUT_DIR     (then compare or copy OUT_DIR/* here)
+set -euo pipefail
+R=${1:?usage: reproduce.sh OUT_DIR}
+mkdir -p "$R"
+export MUJOCO_GL=${MUJOCO_GL:-egl}
+# the four cases in both loops, the robustness grid, slip against friction, figures, video
+antislip cases --out "$R/cases" --robustness --video --quiet
+# 50-stride Case 1 walks under each fault alone, both loops
+antislip faults --out "$R/faults" --quiet
+# the distributed robot, three-mass and multibody plans
+antislip cases --out "$R/cases_distributed_three_mass" --set robot.mass_distribution=distributed --quiet
+antislip cases --out "$R/cases_lumped_multibody" --set planner.model=multibody --set gait.cycle=min --quiet
+antislip cases --out "$R/cases_distributed_multibody" --set planner.model=multibody \
+  --set gait.cycle=min --set robot.mass_distribution=distributed --quiet
+# limits
+antislip limits --json > "$R/limits_lumped.json"
+antislip limits --json --set gait.step_height=0 --set gait.landing_time=0 > "$R/limits_paper.json"
+antislip limits --json --set planner.model=multibody > "$R/limits_lumped_multibody.json"
+antislip limits --json --set planner.model=multibody --set robot.mass_distribution=distributed \
+  > "$R/limits_distributed_multibody.json"
+# the fastest slip-free gaits, simulated in both loops
+for name in lumped_three_mass lumped_multibody distributed_multibody; do
+  case $name in
+    lumped_three_mass) sets=() ;;
+    lumped_multibody) sets=(--set planner.model=multibody) ;;
+    distributed_multibody) sets=(--set planner.model=multibody --set robot.mass_distribution=distributed) ;;
+  esac
+  antislip fastest --out "$R/fastest_$name" --quiet "${sets[@]}"
+  for loop in stabilized open_loop; do
+    antislip simulate --config "$R/fastest_$name/fastest.yaml" --control "$loop" \
+      --out "$R/fastest_$name/sim_$loop" --quiet
+  done
+done
+# the paper's 1/6 leg-mass claim
+antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
+antislip legmass "$R/leg_mass"
