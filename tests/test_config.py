@@ -195,3 +195,36 @@ def test_set_option_reads_exponent_numbers():
         "sim.stabilizer.force_admittance",
         1e-4,
     )
+
+
+def test_yaml_file_reads_exponent_numbers(tmp_path):
+    f = tmp_path / "c.yaml"
+    f.write_text("sim:\n  stabilizer:\n    force_admittance: 2e-4\n")
+    assert load_config(f).sim.stabilizer.force_admittance == 2e-4
+
+
+def test_with_overrides_checks_every_rule_as_load_config_does():
+    cfg = load_config()
+    for over, key in (
+        ({"sim.floor_change.time": 0.05}, "sim.floor_change"),
+        ({"sim.timestep": 0.002}, "sim.timestep"),
+        ({"gait.landing_clearance": 0.2}, "gait.landing_clearance"),
+        ({"sim.push.duration": 0.2}, "sim.push.force"),
+    ):
+        with pytest.raises(ConfigError) as e:
+            cfg.with_overrides(over)
+        assert e.value.key == key, over
+
+
+def test_with_overrides_derives_the_segments_again():
+    cfg = load_config()
+    for over in ({"robot.mass_distribution": "distributed"}, {"robot.mass.thigh": 5.0}):
+        assert cfg.with_overrides(over) == load_config(overrides=over), over
+    # an explicit segment value stays explicit
+    own = load_config(overrides={"robot.segments.thigh_com_fraction": 0.3})
+    assert own.with_overrides({"robot.mass.thigh": 5.0}).robot.segments.thigh_com_fraction == 0.3
+
+
+def test_leak_times_shorter_than_a_step_are_refused():
+    with pytest.raises(ConfigError, match="sim.stabilizer.foot_leak_time.*>= sim.timestep"):
+        load_config(overrides={"sim.stabilizer.foot_leak_time": 0.0004})

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 
-import pytest
-
 from antislip import load_config
 from antislip.faults import FAULTS, fault_settings, fault_study, faults_markdown, mid_walk_time
 
@@ -52,9 +50,22 @@ def test_a_fall_is_never_shown_as_a_walk():
     assert "UNSTABLE" in faults_markdown([ended])
 
 
-@pytest.mark.parametrize("name", ["push +x 40 N, 0.2 s", "sensor noise", "latency 1 step"])
-def test_each_fault_is_a_valid_config(name):
+def test_every_fault_resolves_to_a_valid_config_with_only_its_own_change():
+    """Each fault, applied the way the study applies it (with every cross-key rule checked),
+    changes its own keys and nothing else of the simulation."""
     cfg = load_config(overrides={"gait.steps": 4})
-    st = next(s for s in fault_settings(cfg) if s["variant"] == name)
-    c = cfg.with_overrides({"ground.mu_static": st["mu"], **st["overrides"]})
-    assert c.sim.push.duration in (0.0, 0.2)
+    nominal = cfg.sim
+    for st in fault_settings(cfg):
+        c = load_config(
+            overrides={"gait.steps": 4, "ground.mu_static": st["mu"], **st["overrides"]}
+        )
+        name, s = st["variant"], c.sim
+        assert c == cfg.with_overrides({"ground.mu_static": st["mu"], **st["overrides"]}), name
+        pushed = name.startswith("push")
+        assert (s.push.duration == 0.2 and abs(s.push.force[0]) + abs(s.push.force[1]) == 40.0) \
+            if pushed else s.push == nominal.push, name  # fmt: skip
+        assert (s.floor_change.mu_static == 0.6) == name.startswith("floor drops"), name
+        assert (s.model_error.mass_scale != 1.0) == name.startswith("mass"), name
+        assert (s.noise.imu_rad > 0 and s.noise.force_n > 0) == (name == "sensor noise"), name
+        assert (s.latency_steps == 1) == (name == "latency 1 step"), name
+        assert (c.ground.mu_static != cfg.ground.mu_static) == name.startswith("floor μ"), name

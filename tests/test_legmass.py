@@ -20,6 +20,7 @@ COLS = [
     "active_constraints",
     "max_abs_yaw_deg",
     "fell",
+    "completed",
 ]
 
 
@@ -36,6 +37,7 @@ def _write(path, speeds):
                 "robot.mass.shank_foot": leg / 2,
                 "status": "ok",
                 "fell": "False",
+                "completed": "True",
                 "case": "",
             }
             for sw, v in (("friction", vf), ("quartic", vq)):

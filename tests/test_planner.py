@@ -203,3 +203,13 @@ def test_planning_never_imports_mujoco():
         "assert 'mujoco' not in sys.modules, 'planning imported mujoco'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_a_joint_out_of_its_range_is_an_infeasible_gait_naming_the_joint():
+    cfg = load_config(
+        overrides={"gait.steps": 2, "robot.actuators.position_limit_rad.knee": [0.8, 2.4]}
+    )
+    with pytest.raises(
+        InfeasibleGait, match=r"position_limit_rad\.knee \(\w+_knee\).*limit 0\.8 rad"
+    ):
+        plan(cfg, 1)

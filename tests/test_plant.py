@@ -108,3 +108,15 @@ def test_mass_error_scales_the_simulated_robot_only(short):
     assert float(np.sum(pl.model.body_mass)) == pytest.approx(1.1 * total)
     assert float(np.sum(nominal.body_mass)) == pytest.approx(total)  # the model is untouched
     assert pl.weight_n == pytest.approx(1.1 * total * 9.81)
+
+
+def test_recorded_joint_speed_is_that_of_the_recorded_step(short):
+    """Each recorded sample is the state at t_k (what the forward pass of step k saw): the
+    joint speeds too, not those after the integration."""
+    pl, ref = _plant(short)
+    d = pl.data
+    dof = int(pl.dof[KNEE])
+    d.qvel[dof] = 1.5
+    pl.step(ref.ctrl(0), 0)
+    assert d.qvel[dof] != pytest.approx(1.5, abs=1e-6)  # the step changed it ...
+    assert pl.recording().qd[0, KNEE] == 1.5  # ... the record holds the speed at t_0

@@ -53,7 +53,7 @@ def test_two_workers_give_the_same_rows_as_one(tmp_path):
     assert s1["computed"] == s2["computed"] == 4 and s1["errors"] == 0
     r1, r2 = _rows(tmp_path / "one" / "results.csv"), _rows(tmp_path / "two" / "results.csv")
     assert r1 == r2
-    assert all(r["status"] in ("ok", "fell") for r in r1.values())
+    assert all(r["status"] in ("ok", "fell", "unstable", "ended early") for r in r1.values())
 
 
 def test_a_failing_run_is_a_row_not_a_crash(tmp_path):

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates every file of docs/results/ (about 30 minutes on 2 cores). Usage:
+# Regenerates every file of docs/results/ (about 20 minutes on 2 cores). Usage:
 #   bash docs/results/reproduce.sh OUT_DIR     (then compare or copy OUT_DIR/* here)
 set -euo pipefail
 R=${1:?usage: reproduce.sh OUT_DIR}

@@ -171,7 +171,7 @@ def _one(job: tuple) -> dict[str, Any]:
         r = run_case(c, case, control=control)
         return {**r.row, **head}
     except AntislipError as exc:
-        return {**head, "error": str(exc), "completed": False, "fell": True}
+        return {**head, "error": str(exc), "completed": False, "fell": False}
 
 
 def run_jobs(jobs: list, workers: int, progress: Callable[[int, int], None] | None = None) -> list:
@@ -406,7 +406,8 @@ def cases_markdown(
                     if r is None:
                         cells.append("—")
                     elif _bad(r):
-                        cells.append(f"{_fmt(r.get('total_foot_yaw_slip_deg'), 2)} (fell)")
+                        how = "fell" if r.get("fell") else _walk(r).lower()
+                        cells.append(f"{_fmt(r.get('total_foot_yaw_slip_deg'), 2)} ({how})")
                     else:
                         cells.append(_fmt(r.get("total_foot_yaw_slip_deg"), 3))
                 out.write(f"| {ctrl} | {c} | " + " | ".join(cells) + " |\n")

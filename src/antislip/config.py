@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import re
 import typing
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
@@ -328,7 +329,8 @@ class PlannerConfig:
 @dataclass(frozen=True)
 class PushConfig:
     """A push on the trunk: ``force`` (N, world frame) at the trunk's mass centre from ``time``
-    (s) for ``duration`` (s). Off while ``duration`` is 0."""
+    (s of simulated time from the start: the world's clock, not the plan's, which the
+    stabilizer may hold at a lift-off) for ``duration`` (s). Off while ``duration`` is 0."""
 
     time: float = _rule("nonneg", default=0.0)
     force: tuple[float, float, float] = _rule("vec3", default=(0.0, 0.0, 0.0))
@@ -337,7 +339,8 @@ class PushConfig:
 
 @dataclass(frozen=True)
 class FloorChangeConfig:
-    """The floor's friction becomes ``mu_static`` at ``time`` (s). Off while ``time`` is null."""
+    """The floor's friction becomes ``mu_static`` at ``time`` (s of simulated time, as
+    :class:`PushConfig`). Off while ``time`` is null."""
 
     time: float | None = _rule("nonneg", default=None)
     mu_static: float | None = _rule("positive", default=None)
@@ -519,11 +522,47 @@ class Config:
     fastest: FastestConfig = field(default_factory=FastestConfig)
 
     def with_overrides(self, overrides: dict[str, Any]) -> Config:
-        """A copy with dotted-key overrides applied and re-validated."""
+        """A copy with dotted-key overrides applied and validated as :func:`load_config` does
+        (every rule, the cross-key ones included).
+
+        Segment values derived from the preset and the geometry (every one this config did not
+        set explicitly, i.e. that equals its derived value) are derived again, so that changing
+        ``robot.mass.*``, ``robot.geometry.*`` or ``robot.mass_distribution`` moves them."""
         data = config_to_dict(self)
+        derived = _resolve_segments(replace(self.robot, segments=SegmentsConfig())).segments
+        seg = data["robot"]["segments"]
+        for f in fields(SegmentsConfig):
+            if getattr(self.robot.segments, f.name) == getattr(derived, f.name):
+                seg[f.name] = None
         for key, value in overrides.items():
             _set_dotted(data, key, value)
-        return _build(Config, data, "")
+        cfg = _build(Config, data, "")
+        _check_consistency(cfg)
+        return replace(cfg, robot=_resolve_segments(cfg.robot))
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader reading numbers as YAML 1.2 does: ``2e-4`` and ``1E6`` are floats
+    (YAML 1.1, PyYAML's default, needs a dot and a signed exponent and reads them as strings)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def read_yaml(text: str) -> Any:
+    """Parse YAML text with :class:`_Loader` (configs, sweep grids, ``--set`` values)."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -834,6 +873,12 @@ def _check_consistency(cfg: Config) -> None:
         raise ConfigError(
             "sim.push.force", list(s.push.force), "must be non-zero when sim.push.duration > 0"
         )
+    for name in ("foot_leak_time", "height_leak_time"):
+        tau = getattr(s.stabilizer, name)
+        if tau < s.timestep:
+            raise ConfigError(
+                f"sim.stabilizer.{name}", tau, f"must be >= sim.timestep = {s.timestep:g} s"
+            )
     if not 0.0 < s.model_error.mass_scale <= 10.0:
         raise ConfigError(
             "sim.model_error.mass_scale", s.model_error.mass_scale, "must be in (0, 10]"
@@ -859,7 +904,7 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
         if not p.is_file():
             raise ConfigError("--config", str(path), "file not found")
         try:
-            loaded = yaml.safe_load(p.read_text())
+            loaded = read_yaml(p.read_text())
         except yaml.YAMLError as exc:
             line = getattr(getattr(exc, "problem_mark", None), "line", None)
             where = f" (line {line + 1})" if line is not None else ""
@@ -886,11 +931,11 @@ def parse_set_option(item: str) -> tuple[str, Any]:
         raise ConfigError("--set", item, "must look like KEY=VALUE")
     key, raw = item.split("=", 1)
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
+        value = read_yaml(raw) if raw.strip() else None
     except yaml.YAMLError:
         value = raw
     if isinstance(value, str):
-        try:  # YAML 1.1 reads "1e-9" as a string; nan/inf become floats the rules reject
+        try:  # nan / inf become floats, which the rules then reject as not finite
             value = float(value)
         except ValueError:
             pass

@@ -59,11 +59,11 @@ def leg_mass_study(results_dir: str | Path, out_dir: str | Path | None = None) -
         if r.get("task") == "fastest":
             e[f"{sw}_speed_kmh"] = _f(r["speed_kmh"]) if r["status"] != "error" else None
             e[f"{sw}_active"] = r.get("active_constraints", "")
-            e[f"{sw}_fastest_fell"] = r.get("fell")
+            e[f"{sw}_fastest_completed"] = r.get("completed")
             e[f"{sw}_fastest_max_yaw_deg"] = _f(r.get("max_abs_yaw_deg"))
         else:
             e[f"{sw}_common_max_yaw_deg"] = _f(r.get("max_abs_yaw_deg"))
-            e[f"{sw}_common_fell"] = r.get("fell")
+            e[f"{sw}_common_completed"] = r.get("completed")
             e["common_speed_kmh"] = _f(r.get("speed_kmh"))
     shares = sorted(table)
     data = [table[s] for s in shares]
@@ -86,16 +86,16 @@ def leg_mass_study(results_dir: str | Path, out_dir: str | Path | None = None) -
         )
         for ax, key in ((axs[0], "fastest"), (axs[1], "common")):
             ys = "speed_kmh" if key == "fastest" else "common_max_yaw_deg"
-            fell = [e for e in data if str(e.get(f"{sw}_{key}_fell")) == "True"]
-            if fell:
+            bad = [e for e in data if str(e.get(f"{sw}_{key}_completed")) == "False"]
+            if bad:
                 ax.plot(
-                    [e["share"] for e in fell],
-                    [e.get(f"{sw}_{ys}") for e in fell],
+                    [e["share"] for e in bad],
+                    [e.get(f"{sw}_{ys}") for e in bad],
                     "x",
                     color=c,
                     ms=11,
                     mew=2,
-                    label=f"{sw}: fell in simulation",
+                    label=f"{sw}: fell or ended early in simulation",
                 )
     for ax in axs:
         ax.axvline(SIXTH, color="k", ls=":", lw=1, label="1/6")

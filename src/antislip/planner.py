@@ -180,14 +180,13 @@ class GaitPlan:
         return out
 
 
-def _resolve_cycle(cfg: Config, lim: GaitLimits) -> float:
-    """The step cycle, s: ``gait.cycle``, or for ``min`` the friction swing's slip-free minimum
-    in whole samples of single support (a quartic swing is planned at that same cycle)."""
+def _check_cycle(cfg: Config, lim: GaitLimits) -> float:
+    """The numeric ``gait.cycle``, s, checked against the slip-free minimum (friction swing).
+    ``min`` is resolved before, by :func:`friction_min_cycle`."""
     gait, dt = cfg.gait, cfg.planner.dt
     r = gait.double_support_ratio
     if gait.cycle == "min":
-        n_ss = math.ceil(lim.t_swing_min_s / dt - 1e-9)
-        return n_ss * dt / (1 - r)
+        raise ValueError("gait.cycle 'min' is resolved by plan(), not _plan()")
     cycle = float(gait.cycle)
     if gait.swing_x == "friction":
         n_ss = int(round(cycle * (1 - r) / dt))
@@ -394,7 +393,26 @@ def _hip_and_joints(
             t_s=tl.t,
             leg=name,
         )
+    _check_joint_ranges(cfg, tl.t, q)
     return pelvis, q
+
+
+def _check_joint_ranges(cfg: Config, t: np.ndarray, q: np.ndarray) -> None:
+    """Every planned joint angle within ``robot.actuators.position_limit_rad``, or
+    :class:`InfeasibleGait` naming the joint, the angle, the bound and the time."""
+    lo, hi = np.array(cfg.robot.actuators.per_joint("position_limit_rad"), dtype=float).T
+    over = np.maximum(q - hi, lo - q)  # > 0 outside the range
+    k, j = np.unravel_index(int(np.argmax(over)), over.shape)
+    if over[k, j] > 1e-9:
+        bound = hi[j] if q[k, j] > hi[j] else lo[j]
+        joint = JOINT_NAMES[j].split("_", 1)[1]
+        raise InfeasibleGait(
+            f"joint range robot.actuators.position_limit_rad.{joint} ({JOINT_NAMES[j]})",
+            float(q[k, j]),
+            float(bound),
+            "rad",
+            f"at t = {t[k]:.3f} s",
+        )
 
 
 def _three_mass_yaw(cfg, tl, com, com_acc, pos, acc) -> tuple[np.ndarray, np.ndarray]:
@@ -550,8 +568,10 @@ def friction_min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
     its plan (``cfg``'s model and ZMP compensation; whole samples of single support).
 
     Three-mass: from the M_z^pend = 0 minimum of :func:`antislip.limits.gait_limits` up, one
-    sample at a time (M_z^pend of the compensated pendulum may need a few samples more).
-    Multibody: :func:`multibody_min_cycle`.
+    sample at a time (M_z^pend of the compensated pendulum may need a sample or two more, so
+    this exact scan plans fewer times than :func:`shortest_feasible_cycle`'s grow-and-bisect,
+    and assumes no monotonicity; a leg out of reach is raised, since a longer cycle does not
+    cure it). Multibody: :func:`multibody_min_cycle`.
     """
     cfg = cfg.with_overrides({"gait.swing_x": "friction"})
     if cfg.planner.model == "multibody":
@@ -564,6 +584,8 @@ def friction_min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
             c = n * dt / (1 - r)
             return c, _plan(cfg.with_overrides({"gait.cycle": c}))
         except InfeasibleGait as exc:
+            if not exc.limit.startswith("yaw friction"):
+                raise  # another limit (a joint range): a longer cycle is not the cure
             last = exc
     raise InfeasibleGait(
         "yaw friction with M_z^pend: no slip-free single support",
@@ -604,15 +626,12 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
 
 
 def _plan(cfg: Config) -> GaitPlan:
-    """:func:`plan` at a numeric cycle (or ``min`` through :func:`_resolve_cycle`)."""
-    case = None
+    """:func:`plan` at a numeric ``gait.cycle`` (``case`` is set by :func:`plan`)."""
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity
     lim = gait_limits(cfg)
     rbar = sole_mean_radius(r.sole)
-    cycle = _resolve_cycle(cfg, lim)
-    if gait.cycle == "min":
-        cfg = cfg.with_overrides({"gait.cycle": cycle})
+    cycle = _check_cycle(cfg, lim)
     tl = build_timeline(
         step_length=gait.step_length,
         step_width=gait.step_width,
@@ -669,7 +688,7 @@ def _plan(cfg: Config) -> GaitPlan:
         for i, s in ((0, 1.0), (1, -1.0))
     )
     summary: dict[str, Any] = {
-        "case": case,
+        "case": None,
         "swing_x": gait.swing_x,
         "zmp_compensation": gait.zmp_compensation,
         "cycle_s": cycle,
@@ -719,7 +738,7 @@ def _plan(cfg: Config) -> GaitPlan:
         t_fcri=tf_all,
         q=q,
         joint_names=JOINT_NAMES,
-        case=case,
+        case=None,
         config=cfg,
         timeline=tl,
         limits=lim,

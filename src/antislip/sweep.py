@@ -35,6 +35,7 @@ from typing import Any
 
 import yaml
 
+from .config import read_yaml
 from .errors import ConfigError
 from .sim.metrics import METRIC_KEYS
 
@@ -65,7 +66,7 @@ def load_grid(path: str | Path) -> dict[str, Any]:
     if not p.is_file():
         raise ConfigError("GRID", str(path), "file not found")
     try:
-        g = yaml.safe_load(p.read_text()) or {}
+        g = read_yaml(p.read_text()) or {}
     except yaml.YAMLError:
         raise ConfigError("GRID", str(path), "is not valid YAML") from None
     if not isinstance(g, dict):
@@ -172,6 +173,10 @@ def run_one(
                     row[k] = m[k]
             if m.get("fell"):
                 row["status"] = "fell"
+            elif m.get("unstable"):
+                row["status"] = "unstable"
+            elif not m.get("completed"):
+                row["status"] = "ended early"
     except AntislipError as exc:
         row.update(status="error", error=str(exc))
     except Exception as exc:  # noqa: BLE001 - a crashed run is a row, not a crashed sweep

@@ -25,6 +25,7 @@ the plan (:func:`joint_reference`); the controller reads only the sample it play
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -61,9 +62,19 @@ class JointReference:
     kv_over_kp: float
     kp: float
 
+    @functools.cached_property
+    def u(self) -> np.ndarray:
+        """(N, 12) servo targets u = q + (kv/kp) q̇ + τ_ff/kp (module docstring), rad."""
+        return self.q + self.kv_over_kp * self.qd + self.tau_ff / self.kp
+
+    @functools.cached_property
+    def u_hold(self) -> np.ndarray:
+        """(N, 12) the targets while the plan's clock holds a sample: u without the rate term."""
+        return self.q + self.tau_ff / self.kp
+
     def ctrl(self, k: int) -> np.ndarray:
-        """The servo target u of plan sample k (module docstring)."""
-        return self.q[k] + self.kv_over_kp * self.qd[k] + self.tau_ff[k] / self.kp
+        """The servo target u of plan sample k."""
+        return self.u[k]
 
 
 def _rate(x: np.ndarray, dt: float) -> np.ndarray:
@@ -131,7 +142,7 @@ class OpenLoopPlayback:
     name = "open_loop"
 
     def __init__(self, ref: JointReference) -> None:
-        self.table = ref.q + ref.kv_over_kp * ref.qd + ref.tau_ff / ref.kp
+        self.table = ref.u
         self.n = self.table.shape[0]
         self._k = -1
 

@@ -155,25 +155,6 @@ class StateEstimator:
         self.anchor: list[list[float]] | None = None
         self.rel_prev: list[list[float]] | None = None
 
-    def foot_wrench(
-        self,
-        reading: SensorReading,
-        R_world_foot: np.ndarray,
-        acc_world_foot: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Floor force (2, 3) and torque about the ankle (2, 3) on each foot, foot frame.
-
-        In the foot frame F = −f − W and τ = −τ_s − c_f × W, with f, τ_s the sensor's force
-        and torque (what the foot receives from the shank) and W = m_f R_footᵀ(g − a_f) the
-        load of the foot's own mass: its weight, and its inertia when the foot's acceleration
-        ``acc_world_foot`` (2, 3) is known (the commanded swing), so that a swinging foot that
-        brakes reads no floor force."""
-        g_eff = self.g2 if acc_world_foot is None else self.g2 - acc_world_foot
-        W = self.foot_mass * np.einsum("nji,nj->ni", R_world_foot, g_eff)
-        F = -reading.force_n - W
-        tau = -reading.torque_nm - np.cross(self.kin.foot_com, W)
-        return F, tau
-
     def update(
         self,
         reading: SensorReading,
@@ -182,7 +163,13 @@ class StateEstimator:
     ) -> EstimatedState:
         """One step. ``truth`` = (quat_wxyz, p, v) of the trunk from the simulator replaces the
         attitude, position and velocity estimates (``sim.state: ground_truth``);
-        ``acc_world_foot`` (2, 3): the feet's commanded accelerations (:meth:`foot_wrench`).
+        ``acc_world_foot`` (2, 3): the feet's commanded accelerations.
+
+        The floor wrench on each foot, in the foot frame: F = −f − W and τ = −τ_s − c_f × W,
+        with f, τ_s the sensor's force and torque (what the foot receives from the shank) and
+        W = m_f R_footᵀ(g − a_f) the load of the foot's own mass: its weight, and its inertia
+        when the foot's acceleration a_f is known (the commanded swing), so that a swinging
+        foot that brakes reads no floor force.
 
         Written with scalars: the loop runs at 1 kHz and numpy's overhead on 3-vectors would
         dominate its cost."""

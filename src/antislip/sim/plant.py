@@ -51,6 +51,7 @@ import numpy as np
 
 from ..config import Config
 from . import contact
+from .inverse import pad_stiffness_per_foot
 from .metrics import FT_MIN_FZ, Recording
 from .model import SIDES, foot_body_name, sensor_name, trunk_body_name
 from .sensors import SensorLayout
@@ -123,11 +124,12 @@ class _Recorder:
     def adr(self, name: str) -> int:
         return int(self.model.sensor_adr[self.model.sensor(name).id])
 
-    def record(self, k: int, data: mujoco.MjData, act_ids: np.ndarray, dof: np.ndarray) -> None:
-        """Copy what the forward pass of the last step computed (the state at t_k)."""
+    def record(self, k: int, data: mujoco.MjData, act_ids: np.ndarray, qd: np.ndarray) -> None:
+        """Copy what the forward pass of the last step computed (the state at t_k); ``qd``:
+        the joint speeds at t_k (read before the step: ``data.qvel`` is already t_{k+1})."""
         self.sens[k] = data.sensordata
         self.act[k] = data.actuator_force[act_ids]
-        self.qd[k] = data.qvel[dof]
+        self.qd[k] = qd
         j = k - self.c_start
         if j == self.CHUNK:
             self.flush(k)
@@ -271,7 +273,6 @@ class Plant:
             mujoco.mj_setConst(m, mujoco.MjData(m))
         self.model = m
         self.data = mujoco.MjData(m)
-        self.cfg = cfg
         self.dt = float(m.opt.timestep)
         self.gravity = float(-m.opt.gravity[2])
         self.weight_n = float(np.sum(m.body_mass)) * self.gravity
@@ -316,7 +317,6 @@ class Plant:
         self.pads = np.concatenate([contact.pad_geom_ids(m, f"{s}_") for s in SIDES])
         self.floor = m.geom("floor").id
         self.rec = _Recorder(m, n_max, self.joint_names)
-        self.n_max = n_max
         self.k = 0
         self.cos_tilt = math.cos(math.radians(cfg.sim.fall_tilt_deg))
         self.fall_h = cfg.sim.fall_height
@@ -329,8 +329,7 @@ class Plant:
         self._ctrl[self.act_ids] = ctrl0
         d.ctrl[:] = self._ctrl
         slides = np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_SLIDE)
-        k_foot = float(np.sum(m.jnt_stiffness[slides])) / 2.0  # [N/m] per foot
-        defl = 0.5 * self.weight_n / k_foot
+        defl = 0.5 * self.weight_n / pad_stiffness_per_foot(m)
         d.qpos[:3] = np.asarray(pelvis0) - np.array([0.0, 0.0, defl - lift0])
         d.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
         d.qpos[self.qadr] = q0
@@ -377,27 +376,26 @@ class Plant:
         d.ctrl[:] = self._ctrl
         mujoco.mj_step(m, d)
         rec = self.rec
-        rec.record(k, d, self.act_ids, self.dof)
+        rec.record(k, d, self.act_ids, v)
         rec.plan_index[k] = plan_index
         rec.mu[k] = self.mu
         self.k = k + 1
         if d.time < (k + 0.5) * self.dt:  # MuJoCo reset the state after a bad acceleration
             self.k = k  # the recorded sample is the reset state
             return "MuJoCo reset the state (bad acceleration/position/velocity warning)"
-        qpos = d.qpos
         if k % 50 == 0:
-            if not np.all(np.isfinite(qpos)):
-                return "non-finite state"
-            hit = [w for w in _BAD_WARNINGS if d.warning[w].number > 0]
-            if hit:
-                return "MuJoCo warning " + ", ".join(mujoco.mjtWarning(w).name for w in hit)
+            bad = self.final_check()
+            if bad:
+                return bad
+        qpos = d.qpos
         qx, qy = qpos[4], qpos[5]
         if qpos[2] < self.fall_h or 1.0 - 2.0 * (qx * qx + qy * qy) < self.cos_tilt:
             return "fell"
         return None
 
     def final_check(self) -> str | None:
-        """The instability checks of :meth:`step` on the last state."""
+        """Why the state is unusable (non-finite, or a MuJoCo warning), or None; :meth:`step`
+        runs it every 50 steps, the simulation once more on the last state."""
         d = self.data
         if not np.all(np.isfinite(d.qpos)):
             return "non-finite state"

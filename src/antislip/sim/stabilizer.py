@@ -123,7 +123,7 @@ class Stabilizer:
     ) -> None:
         st = cfg.sim.stabilizer
         r = cfg.robot
-        self.plan, self.ref, self.est = plan, ref, estimator
+        self.est = estimator
         self.dt = dt = float(plan.dt)
         self.omega = math.sqrt(cfg.planner.gravity / r.com_height)
         self.m_ratio = r.m_pend / r.m_total
@@ -152,8 +152,7 @@ class Stabilizer:
             np.stack([plan.ankle_acc_left, plan.ankle_acc_right], axis=1)
         )  # (N, 2, 3)
         self.jinv = ref.jac_inv  # (N, 2, 6, 6)
-        self.u_move = ref.q + ref.kv_over_kp * ref.qd + ref.tau_ff / ref.kp  # servo targets
-        self.u_wait = ref.q + ref.tau_ff / ref.kp  # ... while the plan's clock waits
+        self.u_move, self.u_wait = ref.u, ref.u_hold  # servo targets, moving / waiting
         self.swings = plan.timeline.swings
         swing_of = np.full((2, self.n), -1, dtype=np.int64)
         landing = np.zeros((2, self.n), dtype=bool)
@@ -247,10 +246,18 @@ class Stabilizer:
         pdx, pdy = zrx + gm * dxi_x, zry + gm * dxi_y
         # -- ZMP distribution over the feet in contact that support (stance, or landed early)
         stance = [i for i in (0, 1) if contact[i] and (swing_of[i] < 0 or landing[i])]
-        a = []
-        for i in (0, 1):
+        a, cop_m = [], []
+        for i, ((r00, r10), (px_, py_)) in enumerate(
+            zip(est.R_world_foot[:, :2, 0].tolist(), est.cop_foot)
+        ):
             ax_, ay_ = est.p_world_ankle[i][0] - tx, est.p_world_ankle[i][1] - ty
             a.append((cw * ax_ + sw_ * ay_, -sw_ * ax_ + cw * ay_))
+            # the measured CoP (foot frame) in the plan frame: turned by the foot's yaw
+            # relative to W (a foot that slipped since the last anchoring, or the other foot)
+            nrm = math.hypot(r00, r10)
+            cd = (r00 * cw + r10 * sw_) / nrm
+            sd = (r10 * cw - r00 * sw_) / nrm
+            cop_m.append((cd * px_ - sd * py_, sd * px_ + cd * py_))
         cop_d = [(0.0, 0.0), (0.0, 0.0)]
         share = [0.0, 0.0]
         hx, hy = self.hx, self.hy
@@ -273,8 +280,8 @@ class Stabilizer:
         dc, dcd = self.dc, self.dcd
         f_s = sum(fz[i] for i in stance if fz[i] > 0.0)
         if f_s > 0.0:
-            pmx = sum(fz[i] * (a[i][0] + est.cop_foot[i][0]) for i in stance if fz[i] > 0.0)
-            pmy = sum(fz[i] * (a[i][1] + est.cop_foot[i][1]) for i in stance if fz[i] > 0.0)
+            pmx = sum(fz[i] * (a[i][0] + cop_m[i][0]) for i in stance if fz[i] > 0.0)
+            pmy = sum(fz[i] * (a[i][1] + cop_m[i][1]) for i in stance if fz[i] > 0.0)
             dcd[0] += self.a_com * (pmx / f_s - pdx) * dt
             dcd[1] += self.a_com * (pmy / f_s - pdy) * dt
         for c in (0, 1):
@@ -287,7 +294,7 @@ class Stabilizer:
         for i in (0, 1):
             if i in stance and share[i] > 0.0:
                 f = fz[i] if fz[i] > 0.0 else 0.0
-                cop = est.cop_foot[i]
+                cop = cop_m[i]
                 e_x = f * (cop_d[i][1] - cop[1])  # τ_x,d − τ_x,m
                 e_y = -f * (cop_d[i][0] - cop[0])  # τ_y,d − τ_y,m
                 dth[i][0] -= self.a_cop[0] * e_x * dt + self.leak_foot * dth[i][0]
