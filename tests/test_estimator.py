@@ -10,12 +10,11 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import planned_reference
 
 from antislip import load_config, plan
 from antislip.sim import simulate
-from antislip.sim.controllers import joint_reference
 from antislip.sim.estimator import LegKinematics, StateEstimator
-from antislip.sim.model import build_model
 from antislip.sim.plant import Plant
 from antislip.sim.sensors import SensorModel
 
@@ -29,13 +28,7 @@ SETTLE = 200  # steps of the initial contact transient
 
 @pytest.fixture(scope="module")
 def setup():
-    cfg = load_config(overrides={"gait.steps": 2})
-    p = plan(cfg, case=1)
-    nominal = build_model(cfg)
-    ref = joint_reference(
-        p, nominal, feedforward_mode="inverse_dynamics", compensate_pads=True, kp=4e4, kv=800
-    )
-    return cfg, p, nominal, ref
+    return planned_reference(2)
 
 
 def _run_open_loop(setup, n, noise=None):

@@ -164,14 +164,20 @@ def test_joint_and_actuator_order_and_servo_settings():
         assert m.actuator_ctrllimited[a] == 0
 
 
-def test_servo_force_law():
-    """tau = kp (u - q) - kv qdot for the position actuators, below the torque limit."""
-    cfg = _cfg()
+def _knee_at(cfg, q_knee: float):
+    """The model of ``cfg`` standing upright with its left knee at ``q_knee`` (rad)."""
     m = build_model(cfg)
     d = mujoco.MjData(m)
     d.qpos[3] = 1.0
     j = m.joint("left_knee")
-    d.qpos[m.jnt_qposadr[j.id]] = 0.3
+    d.qpos[m.jnt_qposadr[j.id]] = q_knee
+    return m, d, j
+
+
+def test_servo_force_law():
+    """tau = kp (u - q) - kv qdot for the position actuators, below the torque limit."""
+    cfg = _cfg()
+    m, d, j = _knee_at(cfg, 0.3)
     d.qvel[m.jnt_dofadr[j.id]] = -0.07
     d.ctrl[3] = 0.302
     mujoco.mj_forward(m, d)
@@ -184,11 +190,7 @@ def test_servo_saturates_at_the_torque_limit_and_joints_are_limited():
     """The model's own clamp (forcerange) is the torque limit; the plant saturates earlier,
     in the driver (tests/test_plant.py), and keeps this one as a backstop."""
     cfg = _cfg()
-    m = build_model(cfg)
-    d = mujoco.MjData(m)
-    d.qpos[3] = 1.0
-    j = m.joint("left_knee")
-    d.qpos[m.jnt_qposadr[j.id]] = 0.3
+    m, d, j = _knee_at(cfg, 0.3)
     d.ctrl[3] = 0.5  # kp * 0.2 = 8000 N*m asked
     mujoco.mj_forward(m, d)
     assert d.actuator_force[3] == pytest.approx(cfg.robot.actuators.torque_limit_nm.knee)

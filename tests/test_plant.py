@@ -5,10 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from conftest import planned_reference
 
-from antislip import load_config, plan
-from antislip.sim.controllers import joint_reference
-from antislip.sim.model import build_model
 from antislip.sim.plant import Plant
 
 KNEE = 3  # left knee, in plan.joint_names order
@@ -17,13 +15,7 @@ PUSH_IMPULSE_TOL = 0.05  # relative: momentum gained against F * T
 
 @pytest.fixture(scope="module")
 def short():
-    cfg = load_config(overrides={"gait.steps": 1})
-    p = plan(cfg, case=1)
-    nominal = build_model(cfg)
-    ref = joint_reference(
-        p, nominal, feedforward_mode="inverse_dynamics", compensate_pads=True, kp=4e4, kv=800
-    )
-    return cfg, p, nominal, ref
+    return planned_reference(1)
 
 
 def _plant(short, cfg=None, n=400):
