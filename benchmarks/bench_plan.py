@@ -48,16 +48,26 @@ def bench_drake(plan) -> None:
     # R = 0.1 smooths heavily. R = 1e-6 s⁴ makes it a near-exact tracker like ours.
     r_drake = 1e-6
 
-    def run():
+    def drake_plan():
         zp = ZmpPlanner()
         zp.Plan(
             zmp, np.array([ref[0, 0], ref[0, 1], 0.0, 0.0]), zc, g, np.eye(2), r_drake * np.eye(2)
         )
-        com = zp.get_nominal_com()
-        return np.array([com.value(tk).ravel() for tk in t])
+        return zp.get_nominal_com()
+
+    def sample(traj) -> np.ndarray:
+        # one vectorised call: a column-vector trajectory gives one column per time
+        assert traj.cols() == 1
+        return traj.vector_values(t).T
+
+    def run():
+        return sample(drake_plan())
 
     times = _time(run, 5)
-    com = run()
+    com_traj = drake_plan()
+    t_plan = statistics.median(_time(drake_plan, 5))
+    t_sample = statistics.median(_time(lambda: sample(com_traj), 5))
+    com = sample(com_traj)
     ours = _median_plan_time
     from antislip.preview import preview_track
 
@@ -67,7 +77,10 @@ def bench_drake(plan) -> None:
     )
     ours_cp = statistics.median(_time(lambda: preview_track(gains, ref), 20))
     drake = statistics.median(times)
-    print(f"drake ZmpPlanner + 1 ms sampling: median {drake * 1e3:.1f} ms")
+    print(
+        f"drake ZmpPlanner + 1 ms sampling: median {drake * 1e3:.1f} ms "
+        f"(Plan {t_plan * 1e3:.1f} ms, vector_values at {t.size} times {t_sample * 1e3:.2f} ms)"
+    )
     print(
         f"ours, preview control only (same reference, x and y): {ours_cp * 1e3:.2f} ms; "
         f"ratio ours/drake {ours_cp / drake:.3f}"

@@ -12,7 +12,8 @@ def test_limits_json_reproduces_the_paper(capsys):
     args = ["limits", "--json", "--set", "gait.step_height=0", "--set", "gait.landing_time=0"]
     assert main(args) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["step_cycle_min_s"] == pytest.approx(0.528, rel=0.005)
+    assert d["step_cycle_bound_s"] == pytest.approx(0.5284, abs=1e-4)  # the paper's T_min bound
+    assert d["step_cycle_min_s"] == pytest.approx(0.528, rel=0.005)  # in whole samples
     assert d["speed_max_kmh"] == pytest.approx(3.0, rel=0.005)
 
 
@@ -55,7 +56,7 @@ def test_plan_writes_npz_json_and_plots(tmp_path, capsys):
         (["config", "--set", "gait.cycle=nan"], "finite"),
         (["config", "--set", "robot.bogus=1"], "unknown key"),
         (["plan", "--out", "X", "--case", "9"], "--case"),
-        (["plan", "--out", "X", "--set", "gait.cycle=0.45"], "minimum slip-free cycle"),
+        (["plan", "--out", "X", "--set", "gait.cycle=0.45"], "slip-free bound"),
         (["limits", "--config", "/nonexistent.yaml"], "file not found"),
         (["simulate", "--out", "X", "--set", "sim.push.duration=-1"], "sim.push.duration"),
         (["simulate", "--out", "X", "--set", "sim.latency_steps=0.5"], "whole number"),
@@ -92,8 +93,9 @@ def test_model_command_writes_loadable_mjcf(tmp_path, capsys):
 def test_limits_reports_the_multibody_minimum(capsys):
     assert main(["limits", "--json", "--set", "planner.model=multibody"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["step_cycle_min_multibody_s"] > d["step_cycle_min_s"]
-    assert d["speed_max_multibody_kmh"] < d["speed_max_kmh"]
+    assert d["model"] == "multibody"
+    assert d["step_cycle_min_s"] > d["step_cycle_bound_s"]  # the multibody moment is larger
+    assert d["speed_max_kmh"] < d["speed_bound_kmh"]
 
 
 def test_simulate_command_in_both_loops(tmp_path, capsys):

@@ -112,7 +112,7 @@ def test_roundtrip_of_resolved_config(tmp_path):
         ("robot.actuators.velocity_limit_rad_s.hip_pitch", -8.0, "> 0"),
         ("robot.actuators.position_limit_rad.knee", [1.0, 0.5], "lower must be < upper"),
         ("robot.actuators.position_limit_rad.knee", 1.0, "[lower, upper]"),
-        ("gait.landing_clearance", 0.2, "step_height"),
+        ("gait.landing_clearance", 0.06, "step_height"),
         ("gait.landing_clearance", 0.0, "> 0 with gait.landing_time"),
         ("gait.landing_time", -0.01, ">= 0"),
         ("gait.landing_time", 0.3, "half the single-support"),
@@ -228,3 +228,40 @@ def test_with_overrides_derives_the_segments_again():
 def test_leak_times_shorter_than_a_step_are_refused():
     with pytest.raises(ConfigError, match="sim.stabilizer.foot_leak_time.*>= sim.timestep"):
         load_config(overrides={"sim.stabilizer.foot_leak_time": 0.0004})
+
+
+def test_with_overrides_and_load_config_share_one_finishing_step():
+    """Derived segments and cross-key rules are the same by either path."""
+    base = load_config()
+    for ov in (
+        {"robot.com_height": 0.75},
+        {"robot.mass_distribution": "distributed"},
+        {"robot.mass.thigh": 8.0, "robot.geometry.thigh_length": 0.4},
+    ):
+        assert base.with_overrides(ov) == load_config(overrides=ov)
+    with pytest.raises(ConfigError, match="sim.timestep"):
+        base.with_overrides({"planner.dt": 0.002})
+
+
+def test_plausibility_bounds_and_the_walk_length_cap():
+    """A 1e12 value is a typo; 2000 strides (19 minutes) are a real long walk and fit."""
+    from antislip.config import STEPS_MAX, WALK_SECONDS_MAX, walk_seconds
+
+    for key in ("robot.geometry.shank_length", "gait.cycle", "planner.gravity", "sim.timestep"):
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+            load_config(overrides={key: 1e12})
+    cfg = load_config(overrides={"gait.steps": STEPS_MAX})
+    assert cfg.gait.steps >= 1000
+    assert sum(walk_seconds(cfg, 0.5667).values()) <= WALK_SECONDS_MAX
+    with pytest.raises(ConfigError, match="strides fit") as ei:
+        load_config(overrides={"gait.steps": 500, "gait.cycle": 3.0})
+    assert ei.value.key == "gait.steps"
+
+
+def test_schema_version():
+    from antislip.config import SCHEMA_VERSION
+
+    assert load_config().schema_version == SCHEMA_VERSION
+    assert load_config(overrides={"schema_version": SCHEMA_VERSION}) == load_config()
+    with pytest.raises(ConfigError, match="schema"):
+        load_config(overrides={"schema_version": SCHEMA_VERSION + 1})

@@ -11,7 +11,7 @@ def test_min_cycle_is_the_shortest_feasible():
     cfg = load_config(overrides={"gait.steps": 2})
     cycle, p = min_cycle(cfg)
     assert p.summary["mz_ratio_max"] <= 1.0
-    assert cycle == pytest.approx(p.limits.step_cycle_min_s, abs=0.003)
+    assert cycle == pytest.approx(p.limits.step_cycle_bound_s, abs=0.003)
     q_cycle, q = min_cycle(cfg.with_overrides({"gait.swing_x": "quartic"}))
     assert q.summary["mz_ratio_max"] <= 1.0
     # one sample shorter breaks the yaw limit

@@ -11,9 +11,9 @@ PAPER = {"gait.step_height": 0, "gait.landing_time": 0}  # the paper's flat swin
 def test_flat_swing_reproduces_the_paper():
     lim = gait_limits(load_config(overrides=PAPER))
     assert lim.t_fcri_nm == pytest.approx(26.8, abs=0.05)
-    assert lim.t_swing_min_s == pytest.approx(0.4756, abs=2e-4)
-    assert lim.step_cycle_min_s == pytest.approx(0.528, rel=PAPER_TOL)
-    assert lim.speed_max_kmh == pytest.approx(3.0, rel=PAPER_TOL)
+    assert lim.t_swing_bound_s == pytest.approx(0.4756, abs=2e-4)
+    assert lim.step_cycle_bound_s == pytest.approx(0.528, rel=PAPER_TOL)
+    assert lim.speed_bound_kmh == pytest.approx(3.0, rel=PAPER_TOL)
     assert lim.swing_travel_m == pytest.approx(0.88)
 
 
@@ -22,15 +22,15 @@ def test_step_height_shortens_the_minimum_slightly():
     bang-bang profile profits (README): T_min drops by about 1 %."""
     flat = gait_limits(load_config(overrides=PAPER))
     lifted = gait_limits(load_config(overrides={"gait.landing_time": 0}))
-    assert lifted.t_swing_min_s < flat.t_swing_min_s
-    assert lifted.t_swing_min_s == pytest.approx(flat.t_swing_min_s, rel=0.03)
-    assert lifted.t_swing_min_flat_s == flat.t_swing_min_s
+    assert lifted.t_swing_bound_s < flat.t_swing_bound_s
+    assert lifted.t_swing_bound_s == pytest.approx(flat.t_swing_bound_s, rel=0.03)
+    assert lifted.t_swing_bound_flat_s == flat.t_swing_bound_s
 
 
 def test_limits_scale_with_friction():
     a = gait_limits(load_config(overrides={"ground.mu_design": 0.25, **PAPER}))
     b = gait_limits(load_config(overrides=PAPER))
-    assert a.t_swing_min_s == pytest.approx(b.t_swing_min_s * 2**0.5, rel=1e-9)
+    assert a.t_swing_bound_s == pytest.approx(b.t_swing_bound_s * 2**0.5, rel=1e-9)
 
 
 def test_too_short_a_cycle_is_an_error_naming_the_minimum():
@@ -38,15 +38,15 @@ def test_too_short_a_cycle_is_an_error_naming_the_minimum():
     with pytest.raises(InfeasibleGait) as ei:
         plan(cfg)
     lim = gait_limits(cfg)
-    assert f"{lim.step_cycle_min_s:.4f} s" in str(ei.value)
-    assert ei.value.available == pytest.approx(lim.step_cycle_min_s)
+    assert f"{lim.step_cycle_bound_s:.4f} s" in str(ei.value)
+    assert ei.value.available == pytest.approx(lim.step_cycle_bound_s)
 
 
 def test_cycle_min_plans_at_the_minimum():
     p = plan(load_config(overrides={"gait.cycle": "min"}), case=1)
     lim = p.limits
-    assert p.summary["t_single_support_s"] >= lim.t_swing_min_s
-    assert p.summary["t_single_support_s"] < lim.t_swing_min_s + 0.0011
+    assert p.summary["t_single_support_s"] >= lim.t_swing_bound_s
+    assert p.summary["t_single_support_s"] < lim.t_swing_bound_s + 0.0011
     assert p.summary["mz_ratio_max"] <= 1.0
 
 
@@ -57,8 +57,8 @@ def test_landing_phase_lengthens_the_cycle_by_its_time():
     off = gait_limits(load_config(overrides={"gait.landing_time": 0}))
     on = gait_limits(load_config())
     assert on.landing_time_s == pytest.approx(0.04)
-    assert on.t_swing_min_s - on.landing_time_s == pytest.approx(off.t_swing_min_s, rel=0.002)
+    assert on.t_swing_bound_s - on.landing_time_s == pytest.approx(off.t_swing_bound_s, rel=0.002)
     r = load_config().gait.double_support_ratio
-    assert on.step_cycle_min_s == pytest.approx(on.t_swing_min_s / (1 - r))
+    assert on.step_cycle_bound_s == pytest.approx(on.t_swing_bound_s / (1 - r))
     # the default gait: 0.566 s (the paper's 0.528 s + 7 %), 2.80 km/h
-    assert on.step_cycle_min_s == pytest.approx(0.566, abs=1e-3)
+    assert on.step_cycle_bound_s == pytest.approx(0.566, abs=1e-3)

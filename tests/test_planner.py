@@ -176,23 +176,6 @@ def test_landing_phase_holds_the_foothold_and_descends_at_rest(plans):
     assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)
 
 
-def test_cycle_min_is_the_friction_minimum_for_both_swings():
-    """`min` resolves to the friction swing's slip-free minimum; the quartic swing is planned at
-    that same cycle (so the cases compare at one speed)."""
-    from antislip.planner import friction_min_cycle
-
-    cfg = load_config(overrides={"gait.steps": 2})
-    c1, p1 = friction_min_cycle(cfg)
-    assert plan(cfg, case=1).summary["cycle_s"] == pytest.approx(c1)
-    assert plan(cfg, case=3).summary["cycle_s"] == pytest.approx(c1)
-    assert p1.summary["mz_ratio_max"] <= 1.0
-    # one sample less of single support is infeasible
-    r = cfg.gait.double_support_ratio
-    shorter = cfg.with_overrides({"gait.cycle": c1 - cfg.planner.dt / (1 - r)})
-    with pytest.raises(InfeasibleGait):
-        plan(shorter, case=1)
-
-
 def test_planning_never_imports_mujoco():
     import subprocess
     import sys
@@ -213,3 +196,28 @@ def test_a_joint_out_of_its_range_is_an_infeasible_gait_naming_the_joint():
         InfeasibleGait, match=r"position_limit_rad\.knee \(\w+_knee\).*limit 0\.8 rad"
     ):
         plan(cfg, 1)
+
+
+def test_a_riccati_failure_is_a_config_error_naming_the_weights(monkeypatch):
+    """The preview gains' DARE without a stabilising solution (q_e / r or the CoM height far
+    out) becomes a ConfigError naming planner.r, never a LinAlgError."""
+    from antislip import ConfigError, planner
+
+    def no_solution(*args, **kwargs):
+        raise np.linalg.LinAlgError("eigenvalues too close to the unit circle")
+
+    monkeypatch.setattr(planner, "preview_gains", no_solution)
+    cfg = load_config(overrides={"gait.steps": 1, "gait.cycle": 0.7})
+    with pytest.raises(ConfigError, match="planner.r") as ei:
+        plan(cfg, case=1)
+    assert "Riccati" in str(ei.value) and "\n" not in str(ei.value)
+
+
+@pytest.mark.slow
+def test_a_1000_stride_walk_plans_within_the_cap():
+    """The cap keeps a real long walk: 1000 strides (9.5 minutes) plan, every sample within the
+    friction limit."""
+    cfg = load_config(overrides={"gait.steps": 1000, "gait.cycle": 0.5667})
+    p = plan(cfg, case=1)
+    assert p.t[-1] > 1000 * 0.5667
+    assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)

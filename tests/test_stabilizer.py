@@ -149,12 +149,21 @@ def fault_rows():
     return {r["fault"]: r for r in fault_study(load_config(), controls=("stabilized",), workers=2)}
 
 
+#: README, "Results: long walks and faults", the nominal row: 0.010° of total foot slip,
+#: 0.008° of trunk yaw, the CoP at least 53 mm inside the sole. Pinned at twice the measured
+#: values (the rule of tests/test_claims.py), well inside the issue's 0.2° and the paper's 0.36°.
+README_50_STRIDE = {"slip_deg": 0.010, "max_yaw_deg": 0.008, "cop_margin_m": 0.053}
+
+
 @pytest.mark.slow
 def test_fifty_strides_at_the_landing_cycle_without_slip(fault_rows):
     m = fault_rows["nominal"]
     assert m["completed"] and m["strides_completed"] == 50
     assert m["total_foot_yaw_slip_deg"] <= TOTAL_SLIP_MAX_DEG
     assert m["max_abs_yaw_deg"] <= PAPER_MAX_YAW_DEG
+    assert m["total_foot_yaw_slip_deg"] <= 2 * README_50_STRIDE["slip_deg"]
+    assert m["max_abs_yaw_deg"] <= 2 * README_50_STRIDE["max_yaw_deg"]
+    assert m["min_cop_edge_margin_m"] >= README_50_STRIDE["cop_margin_m"]
     assert m["min_cop_edge_margin_m"] > 0.0  # the CoP never reaches the sole's edge
     assert m["torque_saturation_max_frac"] < 0.01
 

@@ -170,3 +170,16 @@ def test_landing_samples_round_up():
     assert landing_samples(0.0405, DT) == 41
     assert landing_samples(0.0, DT) == 0
     assert swing_z(0.05, 100, DT)[0][-1] == 0.0  # no landing: the paper's lift
+
+
+def test_a_landing_that_misses_is_a_named_error_not_an_assert():
+    """Acceleration bounds far beyond what 1 ms samples resolve: an InfeasibleGait naming the
+    numerical limit (it was an AssertionError)."""
+    from antislip.errors import InfeasibleGait
+    from antislip.swing import bang_coast_bang_batch
+
+    n, dt = 500, 1e-3
+    b = 4.3e13 + 0.7e13 * np.abs(np.cos(np.pi * np.arange(n) / n))  # a 1e12 m sole's bounds
+    with pytest.raises(InfeasibleGait, match="numerical") as ei:
+        bang_coast_bang_batch(np.vstack([b, b]), np.vstack([b, b]), [0.88, 0.44], dt)
+    assert "\n" not in str(ei.value)

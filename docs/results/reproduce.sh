@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates every file of docs/results/ (about 20 minutes on 2 cores). Usage:
 #   bash docs/results/reproduce.sh OUT_DIR     (then compare or copy OUT_DIR/* here)
+# Run it from the repository root (it uses examples/ and benchmarks/).
 set -euo pipefail
 R=${1:?usage: reproduce.sh OUT_DIR}
 mkdir -p "$R"
@@ -14,8 +15,16 @@ antislip cases --out "$R/cases_distributed_three_mass" --set robot.mass_distribu
 antislip cases --out "$R/cases_lumped_multibody" --set planner.model=multibody --set gait.cycle=min --quiet
 antislip cases --out "$R/cases_distributed_multibody" --set planner.model=multibody \
   --set gait.cycle=min --set robot.mass_distribution=distributed --quiet
+# the planner's summaries of the four default cases (README, "Results of the planner")
+mkdir -p "$R/plan"
+for c in 1 2 3 4; do
+  antislip plan --case "$c" --out "$R/plan/tmp_case$c" > /dev/null
+  mv "$R/plan/tmp_case$c/plan.json" "$R/plan/case$c.json"
+  rm -r "$R/plan/tmp_case$c"
+done
 # limits
 antislip limits --json > "$R/limits_lumped.json"
+antislip limits --json --set gait.landing_time=0 > "$R/limits_no_landing.json"
 antislip limits --json --set gait.step_height=0 --set gait.landing_time=0 > "$R/limits_paper.json"
 antislip limits --json --set planner.model=multibody > "$R/limits_lumped_multibody.json"
 antislip limits --json --set planner.model=multibody --set robot.mass_distribution=distributed \
@@ -31,8 +40,15 @@ for name in lumped_three_mass lumped_multibody distributed_multibody; do
   for loop in stabilized open_loop; do
     antislip simulate --config "$R/fastest_$name/fastest.yaml" --control "$loop" \
       --out "$R/fastest_$name/sim_$loop" --quiet
+    # docs/results keeps the metrics only (sim.npz is large)
+    mv "$R/fastest_$name/sim_$loop/metrics.json" "$R/fastest_$name/metrics_$loop.json"
+    rm -r "$R/fastest_$name/sim_$loop"
   done
 done
+# the four cases by servo feed-forward mode (README, "Feed-forward, by mode")
+python examples/feedforward_modes.py > "$R/feedforward_modes.md"
+# the inverse-dynamics torque and speed peaks behind the actuator defaults (README, Configuration)
+python benchmarks/bench_actuators.py > "$R/actuators.txt"
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"

@@ -13,9 +13,11 @@ plans in MuJoCo (``antislip.sim``).
 """
 
 from .config import Config, config_to_dict, load_config
+from .cycle import MinCycle, min_slip_free_cycle
 from .errors import AntislipError, ConfigError, InfeasibleGait, UnreachablePose
 from .limits import GaitLimits, gait_limits
 from .planner import CASES, GaitPlan, plan
+from .provenance import provenance
 
 __all__ = [
     "AntislipError",
@@ -24,11 +26,14 @@ __all__ = [
     "ConfigError",
     "GaitLimits",
     "GaitPlan",
+    "MinCycle",
     "InfeasibleGait",
     "UnreachablePose",
+    "provenance",
     "config_to_dict",
     "gait_limits",
     "load_config",
+    "min_slip_free_cycle",
     "plan",
     "simulate",
     "SimResult",

@@ -33,7 +33,8 @@ from typing import Any
 from .config import Config
 from .errors import AntislipError
 from .io import atomic_write, write_json
-from .planner import CASES, GaitPlan, plan
+from .planner import CASES, GaitPlan, config_for_case, plan
+from .provenance import provenance
 from .sim.metrics import METRIC_KEYS
 
 __all__ = [
@@ -117,6 +118,7 @@ def _row(case: int, control: str, p: GaitPlan, metrics: dict[str, Any]) -> dict[
     row["plan_mz_ratio_max"] = p.summary["mz_ratio_max"]
     row["plan_zmp_err_rms_x_m"] = p.summary["zmp_model_err_rms_m"][0]
     row["cycle_s"] = p.summary["cycle_s"]
+    row.update(metrics.get("provenance") or provenance(p.config))
     return row
 
 
@@ -171,7 +173,14 @@ def _one(job: tuple) -> dict[str, Any]:
         r = run_case(c, case, control=control)
         return {**r.row, **head}
     except AntislipError as exc:
-        return {**head, "error": str(exc), "completed": False, "fell": False}
+        return {
+            **head,
+            "error": str(exc),
+            "completed": False,
+            "fell": False,
+            "unstable": False,
+            **provenance(cfg),
+        }
 
 
 def run_jobs(jobs: list, workers: int, progress: Callable[[int, int], None] | None = None) -> list:
@@ -358,7 +367,7 @@ def _walk(r: dict[str, Any]) -> str:
     if r.get("fell"):
         return f"FELL ({r.get('strides_completed')}/{r.get('strides_planned', '?')})"
     if r.get("unstable"):
-        return "UNSTABLE"
+        return f"UNSTABLE ({r.get('instability') or 'MuJoCo'})"
     if not r.get("completed"):
         return "ended early"
     return f"yes ({r.get('strides_completed')})"
@@ -507,7 +516,11 @@ def run_cases(
     out = Path(out_dir)
     if cfg.gait.cycle == "min":
         # same parameters for every case: the longer slip-free minimum of the two friction cases
-        cycle = max(plan(cfg, c).summary["cycle_s"] for c in (1, 2))
+        from .cycle import min_slip_free_cycle
+
+        cycle = max(
+            min_slip_free_cycle(config_for_case(cfg, c)).cycle_s for c in (1, 2)
+        )
         cfg = cfg.with_overrides({"gait.cycle": cycle})
     plans = {c: plan(cfg, c) for c in CASES}  # an infeasible case fails here, before any output
     runs: list[CaseRun] = []

@@ -10,6 +10,7 @@ import argparse
 import json
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -63,24 +64,22 @@ def cmd_config(args: argparse.Namespace) -> int:
 
 
 def cmd_limits(args: argparse.Namespace) -> int:
+    from .cycle import min_slip_free_cycle
     from .limits import gait_limits
 
     cfg = _load(args)
-    lim = gait_limits(cfg)
-    d = lim.as_dict()
-    if cfg.planner.model == "multibody":
-        from .planner import multibody_min_cycle
-
-        cycle, _ = multibody_min_cycle(cfg)
-        d["step_cycle_min_multibody_s"] = cycle
-        d["t_swing_min_multibody_s"] = cycle * (1 - cfg.gait.double_support_ratio)
-        d["speed_max_multibody_kmh"] = cfg.gait.step_length / cycle * 3.6
+    d: dict[str, Any] = dict(gait_limits(cfg).as_dict())
+    found = min_slip_free_cycle(cfg, swing_x="friction")  # what gait.cycle: min gives
+    d["step_cycle_min_s"] = found.cycle_s
+    d["t_swing_min_s"] = found.n_single_support * cfg.planner.dt
+    d["speed_max_kmh"] = found.speed_kmh
+    d["model"] = cfg.planner.model
     if args.json:
         print(json.dumps(d, indent=2))
     else:
         width = max(len(k) for k in d)
         for k, v in d.items():
-            print(f"{k:<{width}}  {v:.6g}")
+            print(f"{k:<{width}}  {v:.6g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
     return 0
 
 
@@ -97,6 +96,13 @@ def _print_plan_summary(plan) -> None:
         f"{s['zmp_model_err_rms_m'][1] * 1e3:.2f} mm\n"
         f"  peak |M_z| / T_fcri in single support: {s['mz_ratio_max']:.4f}"
     )
+    search = s.get("cycle_search")
+    if search:
+        print(
+            f"  gait.cycle: min -> {search['cycle_s']:.4f} s, the shortest slip-free cycle of "
+            f"the friction swing ({search['plans_tried']} plans searched from the M_z^pend = 0 "
+            f"bound {search['bound_s']:.4f} s)"
+        )
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -467,14 +473,55 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+#: Commands whose ``--out`` names a file (the others name a directory).
+_OUT_FILE = {"model"}
+
+
+def _check_out(cmd: str, value: str | None) -> None:
+    """Refuse an ``--out`` that cannot be written before any work is done (nothing is
+    created here: a refused run leaves no file or directory)."""
+    if value is None:
+        return
+    path = Path(value)
+    want_dir = cmd not in _OUT_FILE
+    if path.exists():
+        if want_dir and not path.is_dir():
+            raise ConfigError("--out", value, "is an existing file, not a directory")
+        if not want_dir and path.is_dir():
+            raise ConfigError("--out", value, "is a directory, not a file")
+    parent = path if want_dir and path.is_dir() else path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ConfigError("--out", value, f"{parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError("--out", value, f"{parent} is not writable")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``antislip`` command; returns the exit code."""
+    """Entry point of the ``antislip`` command; returns the exit code.
+
+    Exit codes: 0 done, 2 bad input / infeasible gait / a file that cannot be written (one line
+    on stderr), 3 an internal error (one line; ``ANTISLIP_DEBUG=1`` shows the traceback), 130
+    interrupted. Library warnings are kept off stderr while the command runs and printed, one
+    line each, after it succeeds."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering (before mujoco)
     ap = build_parser()
     args = ap.parse_args(argv)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")
+        rc = _run(args)
+    if rc == 0:
+        for msg in dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught):
+            print(f"antislip: warning: {msg}", file=sys.stderr)
+    return rc
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         if getattr(args, "case", None) is not None:
             args.case = _case(args.case)
+        _check_out(args.cmd, getattr(args, "out", None))
         return int(args.func(args) or 0)
     except AntislipError as exc:
         print(f"antislip: {exc}", file=sys.stderr)
@@ -482,6 +529,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("antislip: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        print("antislip: out of memory (a smaller walk: fewer gait.steps)", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file that cannot be written (disk full, permissions)
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"antislip: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug: still one line, the traceback on request
+        if os.environ.get("ANTISLIP_DEBUG"):
+            raise
+        print(
+            f"antislip: internal error: {type(exc).__name__}: {exc} (please report it; "
+            "ANTISLIP_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
+        return 3
 
 
 if __name__ == "__main__":

@@ -53,9 +53,27 @@ __all__ = [
 
 GRAVITY = 9.81  # [m]/[s]^2
 
+#: The config schema this version reads and writes (``schema_version`` at the top of a file).
+SCHEMA_VERSION = 1
+
+#: Most strides of one walk (``gait.steps``); the walk's length in samples is capped too (see
+#: :data:`WALK_SECONDS_MAX`): 2000 strides are 19 minutes at the default cycle.
+STEPS_MAX = 2000
+
+#: Longest walk, s of planned time (standing included): 20 minutes, 1.2 million samples at
+#: 1 ms, about 0.9 GiB of plan (:data:`PLAN_BYTES_PER_SAMPLE`).
+WALK_SECONDS_MAX = 1200.0
+
+#: Peak memory of planning one sample, bytes (``GaitPlan`` arrays and the planner's work
+#: arrays: 790 B measured with ``tracemalloc`` at 6 and 48 strides).
+PLAN_BYTES_PER_SAMPLE = 800
+
 
 def _rule(rule: str, **kw: Any) -> Any:
-    """A dataclass field with a validation rule stored in its metadata."""
+    """A dataclass field with a validation rule stored in its metadata.
+
+    ``lo`` / ``hi`` (inclusive) bound a number, or each element's magnitude of a list, to the
+    physically plausible: a 1e12 m shank is a typo, not a robot. ``unit`` names their unit."""
     default = kw.pop("default", dataclasses.MISSING)
     factory = kw.pop("default_factory", dataclasses.MISSING)
     if factory is not dataclasses.MISSING:
@@ -67,9 +85,9 @@ def _rule(rule: str, **kw: Any) -> Any:
 class MassConfig:
     """Segment masses of Table 1, kg. The pendulum mass is ``trunk + 2*thigh``."""
 
-    trunk: float = _rule("positive", default=30.0)
-    thigh: float = _rule("positive", default=10.0)
-    shank_foot: float = _rule("positive", default=10.0)
+    trunk: float = _rule("positive", default=30.0, lo=0.1, hi=1000, unit='kg')
+    thigh: float = _rule("positive", default=10.0, lo=0.01, hi=500, unit='kg')
+    shank_foot: float = _rule("positive", default=10.0, lo=0.01, hi=500, unit='kg')
 
 
 @dataclass(frozen=True)
@@ -80,9 +98,11 @@ class SoleConfig:
     vertices in the foot frame (x forward), counter-clockwise, m.
     """
 
-    length: float = _rule("positive", default=0.25)
-    width: float = _rule("positive", default=0.15)
-    polygon: tuple[tuple[float, float], ...] | None = _rule("polygon", default=None)
+    length: float = _rule("positive", default=0.25, lo=0.02, hi=1.0, unit='m')
+    width: float = _rule("positive", default=0.15, lo=0.02, hi=1.0, unit='m')
+    polygon: tuple[tuple[float, float], ...] | None = _rule(
+        "polygon", default=None, hi=1.0, unit='m'
+    )
 
 
 @dataclass(frozen=True)
@@ -90,11 +110,11 @@ class GeometryConfig:
     """Leg geometry, m. The hip joints sit ``hip_width`` apart at ``hip_height`` above the floor
     in the walking posture (knees bent, ankles under the hips)."""
 
-    thigh_length: float = _rule("positive", default=0.38)
-    shank_length: float = _rule("positive", default=0.38)
-    ankle_height: float = _rule("positive", default=0.08)
-    hip_width: float = _rule("positive", default=0.172)
-    hip_height: float = _rule("positive", default=0.72)
+    thigh_length: float = _rule("positive", default=0.38, lo=0.05, hi=2.0, unit='m')
+    shank_length: float = _rule("positive", default=0.38, lo=0.05, hi=2.0, unit='m')
+    ankle_height: float = _rule("positive", default=0.08, lo=0.005, hi=0.5, unit='m')
+    hip_width: float = _rule("positive", default=0.172, lo=0.02, hi=1.0, unit='m')
+    hip_height: float = _rule("positive", default=0.72, lo=0.1, hi=4.0, unit='m')
 
 
 @dataclass(frozen=True)
@@ -118,13 +138,21 @@ class SegmentsConfig:
 
     thigh_com_fraction: float | None = _rule("fraction01", default=None)
     shank_com_fraction: float | None = _rule("fraction01", default=None)
-    foot_mass_fraction: float | None = _rule("fraction_open", default=None)
-    foot_com: tuple[float, float, float] | None = _rule("vec3", default=None)
-    trunk_com: tuple[float, float, float] | None = _rule("vec3", default=None)
-    trunk_inertia: tuple[float, float, float] | None = _rule("inertia", default=None)
-    thigh_inertia: tuple[float, float, float] | None = _rule("inertia", default=None)
-    shank_inertia: tuple[float, float, float] | None = _rule("inertia", default=None)
-    foot_inertia: tuple[float, float, float] | None = _rule("inertia", default=None)
+    foot_mass_fraction: float | None = _rule("fraction_open", default=None, lo=0.01, hi=0.99)
+    foot_com: tuple[float, float, float] | None = _rule("vec3", default=None, hi=1.0, unit='m')
+    trunk_com: tuple[float, float, float] | None = _rule("vec3", default=None, hi=2.0, unit='m')
+    trunk_inertia: tuple[float, float, float] | None = _rule(
+        "inertia", default=None, hi=1000.0, unit='kg*m^2'
+    )
+    thigh_inertia: tuple[float, float, float] | None = _rule(
+        "inertia", default=None, hi=1000.0, unit='kg*m^2'
+    )
+    shank_inertia: tuple[float, float, float] | None = _rule(
+        "inertia", default=None, hi=1000.0, unit='kg*m^2'
+    )
+    foot_inertia: tuple[float, float, float] | None = _rule(
+        "inertia", default=None, hi=1000.0, unit='kg*m^2'
+    )
 
 
 #: Presets of ``robot.mass_distribution``. ``lumped``: masses where the three-mass model puts
@@ -158,12 +186,12 @@ class TorqueLimits:
     paper's premise: powerful, heavy legs).
     """
 
-    hip_yaw: float = _rule("positive", default=60.0)
-    hip_roll: float = _rule("positive", default=150.0)
-    hip_pitch: float = _rule("positive", default=500.0)
-    knee: float = _rule("positive", default=330.0)
-    ankle_pitch: float = _rule("positive", default=390.0)
-    ankle_roll: float = _rule("positive", default=50.0)
+    hip_yaw: float = _rule("positive", default=60.0, lo=0.1, hi=10000.0, unit='N*m')
+    hip_roll: float = _rule("positive", default=150.0, lo=0.1, hi=10000.0, unit='N*m')
+    hip_pitch: float = _rule("positive", default=500.0, lo=0.1, hi=10000.0, unit='N*m')
+    knee: float = _rule("positive", default=330.0, lo=0.1, hi=10000.0, unit='N*m')
+    ankle_pitch: float = _rule("positive", default=390.0, lo=0.1, hi=10000.0, unit='N*m')
+    ankle_roll: float = _rule("positive", default=50.0, lo=0.1, hi=10000.0, unit='N*m')
 
 
 @dataclass(frozen=True)
@@ -172,12 +200,12 @@ class VelocityLimits:
     brake. 8 rad/s (76 rpm at the joint) is a typical harmonic-drive joint's rated speed; the
     default plans need at most 6.5 rad/s."""
 
-    hip_yaw: float = _rule("positive", default=8.0)
-    hip_roll: float = _rule("positive", default=8.0)
-    hip_pitch: float = _rule("positive", default=8.0)
-    knee: float = _rule("positive", default=8.0)
-    ankle_pitch: float = _rule("positive", default=8.0)
-    ankle_roll: float = _rule("positive", default=8.0)
+    hip_yaw: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
+    hip_roll: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
+    hip_pitch: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
+    knee: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
+    ankle_pitch: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
+    ankle_roll: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
 
 
 @dataclass(frozen=True)
@@ -185,12 +213,12 @@ class PositionLimits:
     """Joint range ``[lower, upper]`` of each leg joint, rad (both legs alike; ranges of roll
     and yaw are symmetric, so mirroring the legs keeps them). Positive knee flexes the knee."""
 
-    hip_yaw: tuple[float, float] = _rule("range", default=(-0.5, 0.5))
-    hip_roll: tuple[float, float] = _rule("range", default=(-0.5, 0.5))
-    hip_pitch: tuple[float, float] = _rule("range", default=(-2.0, 0.8))
-    knee: tuple[float, float] = _rule("range", default=(0.0, 2.4))
-    ankle_pitch: tuple[float, float] = _rule("range", default=(-1.2, 0.8))
-    ankle_roll: tuple[float, float] = _rule("range", default=(-0.5, 0.5))
+    hip_yaw: tuple[float, float] = _rule("range", default=(-0.5, 0.5), hi=6.3, unit='rad')
+    hip_roll: tuple[float, float] = _rule("range", default=(-0.5, 0.5), hi=6.3, unit='rad')
+    hip_pitch: tuple[float, float] = _rule("range", default=(-2.0, 0.8), hi=6.3, unit='rad')
+    knee: tuple[float, float] = _rule("range", default=(0.0, 2.4), hi=6.3, unit='rad')
+    ankle_pitch: tuple[float, float] = _rule("range", default=(-1.2, 0.8), hi=6.3, unit='rad')
+    ankle_roll: tuple[float, float] = _rule("range", default=(-0.5, 0.5), hi=6.3, unit='rad')
 
 
 @dataclass(frozen=True)
@@ -218,7 +246,7 @@ class RobotConfig:
     """The robot: Table 1 masses, pendulum height, sole and the multibody geometry."""
 
     mass: MassConfig = field(default_factory=MassConfig)
-    com_height: float = _rule("positive", default=0.7)
+    com_height: float = _rule("positive", default=0.7, lo=0.1, hi=4.0, unit='m')
     sole: SoleConfig = field(default_factory=SoleConfig)
     mass_distribution: Literal["lumped", "distributed"] = _rule(
         "choice", default="lumped", choices=("lumped", "distributed")
@@ -262,27 +290,27 @@ class GaitConfig:
     (Cases 3-4) with ``min`` uses that same cycle, so the cases compare at one speed.
     """
 
-    step_length: float = _rule("positive", default=0.44)
-    step_width: float = _rule("positive", default=0.172)
-    steps: int = _rule("positive_int", default=6)
-    cycle: float | Literal["min"] = _rule("cycle", default="min")
+    step_length: float = _rule("positive", default=0.44, lo=0.001, hi=2.0, unit='m')
+    step_width: float = _rule("positive", default=0.172, lo=0.02, hi=1.0, unit='m')
+    steps: int = _rule("positive_int", default=6, hi=STEPS_MAX)
+    cycle: float | Literal["min"] = _rule("cycle", default="min", hi=10.0, unit='s')
     double_support_ratio: float = _rule("fraction_open", default=0.1)
-    step_height: float = _rule("nonneg", default=0.05)
+    step_height: float = _rule("nonneg", default=0.05, hi=0.5, unit='m')
     swing_x: Literal["friction", "quartic"] = _rule(
         "choice", default="friction", choices=("friction", "quartic")
     )
     zmp_compensation: bool = _rule("bool", default=True)
     closing_step: bool = _rule("bool", default=True)
-    landing_time: float = _rule("nonneg", default=0.04)
-    landing_clearance: float = _rule("nonneg", default=0.003)
+    landing_time: float = _rule("nonneg", default=0.04, hi=1.0, unit='s')
+    landing_clearance: float = _rule("nonneg", default=0.003, hi=0.1, unit='m')
 
 
 @dataclass(frozen=True)
 class GroundConfig:
     """Floor friction: static coefficient (the floor) and the design value used for T_fcri."""
 
-    mu_static: float = _rule("positive", default=0.75)
-    mu_design: float = _rule("positive", default=0.5)
+    mu_static: float = _rule("positive", default=0.75, lo=0.01, hi=5.0)
+    mu_design: float = _rule("positive", default=0.5, lo=0.01, hi=5.0)
 
 
 @dataclass(frozen=True)
@@ -308,22 +336,22 @@ class PlannerConfig:
             planned against T_fcri minus this margin, so the final plan keeps the limit exactly.
     """
 
-    dt: float = _rule("positive", default=0.001)
-    preview_horizon: float = _rule("positive", default=1.6)
-    q_e: float = _rule("positive", default=1.0)
-    r: float = _rule("positive", default=1e-10)
-    t_stand: float = _rule("positive", default=1.8)
-    t_start_shift: float = _rule("positive", default=0.6)
-    t_final_ds: float = _rule("positive", default=1.0)
-    t_end_stand: float = _rule("nonneg", default=1.0)
-    gravity: float = _rule("positive", default=GRAVITY)
+    dt: float = _rule("positive", default=0.001, lo=0.0001, hi=0.01, unit='s')
+    preview_horizon: float = _rule("positive", default=1.6, lo=0.1, hi=5.0, unit='s')
+    q_e: float = _rule("positive", default=1.0, lo=1e-12, hi=1000000000000.0)
+    r: float = _rule("positive", default=1e-10, lo=1e-20, hi=1000000000000.0)
+    t_stand: float = _rule("positive", default=1.8, hi=60.0, unit='s')
+    t_start_shift: float = _rule("positive", default=0.6, lo=0.05, hi=10.0, unit='s')
+    t_final_ds: float = _rule("positive", default=1.0, lo=0.05, hi=10.0, unit='s')
+    t_end_stand: float = _rule("nonneg", default=1.0, hi=60.0, unit='s')
+    gravity: float = _rule("positive", default=GRAVITY, lo=0.1, hi=100.0, unit='m/s^2')
     model: Literal["three_mass", "multibody"] = _rule(
         "choice", default="three_mass", choices=("three_mass", "multibody")
     )
-    mb_tol: float = _rule("positive", default=0.002)
-    mb_iterations: int = _rule("positive_int", default=12)
-    mpend_iterations: int = _rule("positive_int", default=30)
-    mpend_tol: float = _rule("positive", default=1e-3)
+    mb_tol: float = _rule("positive", default=0.002, lo=1e-06, hi=0.1, unit='m')
+    mb_iterations: int = _rule("positive_int", default=12, hi=100)
+    mpend_iterations: int = _rule("positive_int", default=30, hi=1000)
+    mpend_tol: float = _rule("positive", default=1e-3, lo=1e-09, hi=10.0, unit='N*m')
 
 
 @dataclass(frozen=True)
@@ -332,9 +360,11 @@ class PushConfig:
     (s of simulated time from the start: the world's clock, not the plan's, which the
     stabilizer may hold at a lift-off) for ``duration`` (s). Off while ``duration`` is 0."""
 
-    time: float = _rule("nonneg", default=0.0)
-    force: tuple[float, float, float] = _rule("vec3", default=(0.0, 0.0, 0.0))
-    duration: float = _rule("nonneg", default=0.0)
+    time: float = _rule("nonneg", default=0.0, hi=3600.0, unit='s')
+    force: tuple[float, float, float] = _rule(
+        "vec3", default=(0.0, 0.0, 0.0), hi=100000.0, unit='N'
+    )
+    duration: float = _rule("nonneg", default=0.0, hi=10.0, unit='s')
 
 
 @dataclass(frozen=True)
@@ -342,8 +372,8 @@ class FloorChangeConfig:
     """The floor's friction becomes ``mu_static`` at ``time`` (s of simulated time, as
     :class:`PushConfig`). Off while ``time`` is null."""
 
-    time: float | None = _rule("nonneg", default=None)
-    mu_static: float | None = _rule("positive", default=None)
+    time: float | None = _rule("nonneg", default=None, hi=3600.0, unit='s')
+    mu_static: float | None = _rule("positive", default=None, lo=0.01, hi=5.0)
 
 
 @dataclass(frozen=True)
@@ -365,12 +395,12 @@ class NoiseConfig:
         torque_nm: F/T torques, N*m. encoder_rad: joint encoders, rad.
     """
 
-    seed: int = _rule("nonneg_int", default=0)
-    imu_rad: float = _rule("nonneg", default=0.0)
-    gyro_rad_s: float = _rule("nonneg", default=0.0)
-    force_n: float = _rule("nonneg", default=0.0)
-    torque_nm: float = _rule("nonneg", default=0.0)
-    encoder_rad: float = _rule("nonneg", default=0.0)
+    seed: int = _rule("nonneg_int", default=0, hi=4294967295)
+    imu_rad: float = _rule("nonneg", default=0.0, hi=1.0, unit='rad')
+    gyro_rad_s: float = _rule("nonneg", default=0.0, hi=10.0, unit='rad/s')
+    force_n: float = _rule("nonneg", default=0.0, hi=1000.0, unit='N')
+    torque_nm: float = _rule("nonneg", default=0.0, hi=100.0, unit='N*m')
+    encoder_rad: float = _rule("nonneg", default=0.0, hi=1.0, unit='rad')
 
 
 @dataclass(frozen=True)
@@ -399,19 +429,21 @@ class StabilizerConfig:
         landing_speed: m/s.
     """
 
-    dcm_gain: float = _rule("nonneg", default=2.0)
-    zmp_margin: float = _rule("nonneg", default=0.02)
-    cop_admittance: tuple[float, float] = _rule("pair_nonneg", default=(0.001, 0.001))
-    foot_leak_time: float = _rule("positive", default=0.5)
-    force_admittance: float = _rule("nonneg", default=2e-4)
-    height_leak_time: float = _rule("positive", default=0.5)
-    com_admittance: float = _rule("nonneg", default=5.0)
-    com_offset_max: float = _rule("positive", default=0.1)
-    contact_force_n: float = _rule("positive", default=40.0)
+    dcm_gain: float = _rule("nonneg", default=2.0, hi=100.0, unit='1/s')
+    zmp_margin: float = _rule("nonneg", default=0.02, hi=0.2, unit='m')
+    cop_admittance: tuple[float, float] = _rule(
+        "pair_nonneg", default=(0.001, 0.001), hi=1.0, unit='rad/(N*m*s)'
+    )
+    foot_leak_time: float = _rule("positive", default=0.5, hi=100.0, unit='s')
+    force_admittance: float = _rule("nonneg", default=2e-4, hi=0.1, unit='m/(N*s)')
+    height_leak_time: float = _rule("positive", default=0.5, hi=100.0, unit='s')
+    com_admittance: float = _rule("nonneg", default=5.0, hi=1000.0, unit='1/s^2')
+    com_offset_max: float = _rule("positive", default=0.1, hi=1.0, unit='m')
+    contact_force_n: float = _rule("positive", default=40.0, hi=10000.0, unit='N')
     liftoff_load_fraction: float = _rule("fraction_open", default=0.5)
-    liftoff_wait_max: float = _rule("nonneg", default=0.15)
-    landing_depth_max: float = _rule("nonneg", default=0.015)
-    landing_speed: float = _rule("nonneg", default=0.1)
+    liftoff_wait_max: float = _rule("nonneg", default=0.15, hi=5.0, unit='s')
+    landing_depth_max: float = _rule("nonneg", default=0.015, hi=0.2, unit='m')
+    landing_speed: float = _rule("nonneg", default=0.1, hi=5.0, unit='m/s')
 
 
 @dataclass(frozen=True)
@@ -426,9 +458,9 @@ class EstimatorConfig:
         position_time: time constant of the leg-odometry position's correction, s.
     """
 
-    attitude_time: float = _rule("positive", default=0.2)
-    velocity_time: float = _rule("positive", default=0.03)
-    position_time: float = _rule("positive", default=0.01)
+    attitude_time: float = _rule("positive", default=0.2, hi=100.0, unit='s')
+    velocity_time: float = _rule("positive", default=0.03, hi=100.0, unit='s')
+    position_time: float = _rule("positive", default=0.01, hi=100.0, unit='s')
 
 
 @dataclass(frozen=True)
@@ -464,20 +496,20 @@ class SimConfig:
     state: Literal["estimated", "ground_truth"] = _rule(
         "choice", default="estimated", choices=("estimated", "ground_truth")
     )
-    timestep: float = _rule("positive", default=0.001)
-    kp: float = _rule("positive", default=4.0e4)
-    kv: float = _rule("positive", default=800.0)
-    armature: float = _rule("nonneg", default=0.05)
-    joint_damping: float = _rule("nonneg", default=1.0)
-    pads_nx: int = _rule("positive_int", default=5)
-    pads_ny: int = _rule("positive_int", default=5)
-    fall_height: float = _rule("positive", default=0.45)
-    fall_tilt_deg: float = _rule("positive", default=30.0)
+    timestep: float = _rule("positive", default=0.001, lo=0.0001, hi=0.01, unit='s')
+    kp: float = _rule("positive", default=4.0e4, lo=1.0, hi=10000000.0, unit='N*m/rad')
+    kv: float = _rule("positive", default=800.0, lo=0.01, hi=100000.0, unit='N*m*s/rad')
+    armature: float = _rule("nonneg", default=0.05, hi=10.0, unit='kg*m^2')
+    joint_damping: float = _rule("nonneg", default=1.0, hi=10000.0, unit='N*m*s/rad')
+    pads_nx: int = _rule("positive_int", default=5, hi=20)
+    pads_ny: int = _rule("positive_int", default=5, hi=20)
+    fall_height: float = _rule("positive", default=0.45, hi=4.0, unit='m')
+    fall_tilt_deg: float = _rule("positive", default=30.0, hi=90.0, unit='deg')
     feedforward: Literal["none", "inverse_dynamics"] = _rule(
         "choice", default="inverse_dynamics", choices=("none", "inverse_dynamics")
     )
     compensate_pads: bool = _rule("bool", default=True)
-    latency_steps: int = _rule("nonneg_int", default=0)
+    latency_steps: int = _rule("nonneg_int", default=0, hi=1000)
     push: PushConfig = field(default_factory=PushConfig)
     floor_change: FloorChangeConfig = field(default_factory=FloorChangeConfig)
     model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)
@@ -499,21 +531,25 @@ class FastestConfig:
     The joint-speed bound is ``robot.actuators.velocity_limit_rad_s`` (one home for the limits).
     """
 
-    step_length_min: float = _rule("positive", default=0.25)
-    step_length_max: float = _rule("positive", default=0.6)
+    step_length_min: float = _rule("positive", default=0.25, lo=0.001, hi=2.0, unit='m')
+    step_length_max: float = _rule("positive", default=0.6, lo=0.001, hi=2.0, unit='m')
     double_support_min: float = _rule("fraction_open", default=0.05)
     double_support_max: float = _rule("fraction_open", default=0.3)
-    step_height_min: float = _rule("nonneg", default=0.02)
-    step_height_max: float = _rule("nonneg", default=0.08)
-    zmp_margin: float = _rule("nonneg", default=0.02)
-    knee_margin_rad: float = _rule("nonneg", default=0.15)
-    max_evaluations: int = _rule("positive_int", default=60)
+    step_height_min: float = _rule("nonneg", default=0.02, hi=0.5, unit='m')
+    step_height_max: float = _rule("nonneg", default=0.08, hi=0.5, unit='m')
+    zmp_margin: float = _rule("nonneg", default=0.02, hi=0.2, unit='m')
+    knee_margin_rad: float = _rule("nonneg", default=0.15, hi=1.5, unit='rad')
+    max_evaluations: int = _rule("positive_int", default=60, hi=10000)
 
 
 @dataclass(frozen=True)
 class Config:
-    """The whole resolved configuration (robot, gait, ground, planner, sim)."""
+    """The whole resolved configuration (robot, gait, ground, planner, sim).
 
+    ``schema_version``: the config schema a file was written for (:data:`SCHEMA_VERSION`;
+    absent means the current one). A file of another version is refused by name."""
+
+    schema_version: int = _rule("schema", default=SCHEMA_VERSION)
     robot: RobotConfig = field(default_factory=RobotConfig)
     gait: GaitConfig = field(default_factory=GaitConfig)
     ground: GroundConfig = field(default_factory=GroundConfig)
@@ -536,9 +572,7 @@ class Config:
                 seg[f.name] = None
         for key, value in overrides.items():
             _set_dotted(data, key, value)
-        cfg = _build(Config, data, "")
-        _check_consistency(cfg)
-        return replace(cfg, robot=_resolve_segments(cfg.robot))
+        return _finish(_build(Config, data, ""))
 
 
 class _Loader(yaml.SafeLoader):
@@ -558,6 +592,28 @@ _Loader.add_implicit_resolver(
     ),
     list("-+0123456789."),
 )
+
+
+def read_text_file(path: str | Path, key: str) -> str:
+    """The text of a user's file (a config, a sweep grid); a missing, unreadable, binary or
+    non-UTF-8 file is a one-line :class:`ConfigError` on ``key``."""
+    p = Path(path)
+    if not p.exists():
+        raise ConfigError(key, str(path), "file not found")
+    if not p.is_file():
+        raise ConfigError(key, str(path), "is not a file")
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(key, str(path), f"cannot be read: {exc.strerror}") from None
+    if b"\0" in data:
+        raise ConfigError(key, str(path), "is a binary file, not YAML text")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            key, str(path), f"is not UTF-8 text (YAML): bad byte at offset {exc.start}"
+        ) from None
 
 
 def read_yaml(text: str) -> Any:
@@ -581,7 +637,35 @@ def _check_number(key: str, v: Any) -> float:
     return float(v)
 
 
+def _bounded(key: str, f: dataclasses.Field, v: Any) -> Any:
+    """``v`` (already checked against its rule) within the field's plausibility bounds."""
+    lo, hi = f.metadata.get("lo"), f.metadata.get("hi")
+    if v is None or isinstance(v, str) or (lo is None and hi is None):
+        return v
+    unit = f.metadata.get("unit", "")
+    unit = f" {unit}" if unit else ""
+    if isinstance(v, tuple):  # vectors and polygons: each element's magnitude
+        flat = [abs(x) for p in v for x in (p if isinstance(p, tuple) else (p,))]
+        if hi is not None and max(flat) > hi:
+            raise ConfigError(key, _plain(v), f"each entry must be within +-{hi:g}{unit}")
+        return v
+    if lo is not None and v < lo:
+        raise ConfigError(key, v, f"must be >= {lo:g}{unit} (plausible range {lo:g} to {hi:g})")
+    if hi is not None and v > hi:
+        span = f"plausible range {lo:g} to {hi:g}" if lo is not None else "plausibility bound"
+        raise ConfigError(key, v, f"must be <= {hi:g}{unit} ({span})")
+    return v
+
+
+def _plain(v: Any) -> Any:
+    return [_plain(x) for x in v] if isinstance(v, tuple) else v
+
+
 def _check_value(key: str, f: dataclasses.Field, v: Any) -> Any:
+    return _bounded(key, f, _check_rule(key, f, v))
+
+
+def _check_rule(key: str, f: dataclasses.Field, v: Any) -> Any:
     rule = f.metadata.get("rule")
     if rule in ("positive", "nonneg", "fraction01", "fraction_open") and v is None:
         if f.default is None:
@@ -631,6 +715,12 @@ def _check_value(key: str, f: dataclasses.Field, v: Any) -> Any:
             raise ConfigError(key, v, "must be an integer")
         if v < 1:
             raise ConfigError(key, v, "must be >= 1")
+        return v
+    if rule == "schema":
+        if v != SCHEMA_VERSION or isinstance(v, bool):
+            raise ConfigError(
+                key, v, f"this antislip reads config schema {SCHEMA_VERSION} (and files without it)"
+            )
         return v
     if rule == "choice":
         if v not in f.metadata["choices"]:
@@ -828,8 +918,18 @@ def _check_consistency(cfg: Config) -> None:
             f"must exceed planner.preview_horizon = {p.preview_horizon:g} s, or the CoM starts "
             "from rest where the optimum would already move",
         )
-    if p.dt > 0.01:
-        raise ConfigError("planner.dt", p.dt, "must be <= 0.01 s")
+    ratio = p.q_e / p.r
+    if not 1.0 <= ratio <= 1e16:
+        raise ConfigError(
+            "planner.r",
+            p.r,
+            f"planner.q_e / planner.r = {ratio:.3g} must be within 1 to 1e16 (the preview "
+            "controller tracks the ZMP from about 1e4; its Riccati equation fails past 1e30)",
+        )
+    if cfg.gait.cycle != "min":
+        check_walk_size(cfg, cfg.gait.cycle)
+    else:
+        check_walk_size(cfg, 0.5 * cfg.robot.com_height)  # a lower estimate of the minimum
     if cfg.gait.cycle != "min" and cfg.gait.cycle * (1 - cfg.gait.double_support_ratio) < 10 * p.dt:
         raise ConfigError("gait.cycle", cfg.gait.cycle, "single support must last >= 10 samples")
     if r.sole.polygon is None and (r.sole.length <= 0 or r.sole.width <= 0):
@@ -860,7 +960,7 @@ def _check_consistency(cfg: Config) -> None:
         raise ConfigError(
             "sim.timestep",
             s.timestep,
-            f"must equal planner.dt = {p.dt:g} s (one plan sample per step)",
+            f"must equal planner.dt = {p.dt:g} s (one plan sample per step: set both)",
         )
     fc = s.floor_change
     if (fc.time is None) != (fc.mu_static is None):
@@ -900,11 +1000,9 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
     """
     data: dict[str, Any] = {}
     if path is not None:
-        p = Path(path)
-        if not p.is_file():
-            raise ConfigError("--config", str(path), "file not found")
+        text = read_text_file(path, "--config")
         try:
-            loaded = read_yaml(p.read_text())
+            loaded = read_yaml(text)
         except yaml.YAMLError as exc:
             line = getattr(getattr(exc, "problem_mark", None), "line", None)
             where = f" (line {line + 1})" if line is not None else ""
@@ -921,8 +1019,49 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
         for key, value in overrides.items():
             _set_dotted(d, key, value)
         cfg = _build(Config, d, "")
+    return _finish(cfg)
+
+
+def _finish(cfg: Config) -> Config:
+    """The one finishing step of :func:`load_config` and :meth:`Config.with_overrides`: the
+    cross-key rules, then the segments derived from the preset and the geometry."""
     _check_consistency(cfg)
     return replace(cfg, robot=_resolve_segments(cfg.robot))
+
+
+def walk_seconds(cfg: Config, cycle: float) -> dict[str, float]:
+    """The planned walk's duration, s, by part (standing, the first shift, the strides, the
+    final double support and standing) at step cycle ``cycle``: what sizes a plan's arrays."""
+    p, g = cfg.planner, cfg.gait
+    swings = g.steps + 1 if g.closing_step else g.steps
+    return {
+        "planner.t_stand": p.t_stand + p.preview_horizon,
+        "planner.t_start_shift": p.t_start_shift,
+        "gait.steps": swings * cycle,
+        "planner.t_final_ds": p.t_final_ds,
+        "planner.t_end_stand": p.t_end_stand,
+    }
+
+
+def check_walk_size(cfg: Config, cycle: float) -> None:
+    """Refuse a walk longer than :data:`WALK_SECONDS_MAX` before anything is allocated; the
+    error names the part that dominates (usually ``gait.steps``) and what fits."""
+    parts = walk_seconds(cfg, cycle)
+    total = sum(parts.values())
+    if total <= WALK_SECONDS_MAX:
+        return
+    key = max(parts, key=parts.get)
+    samples = total / cfg.planner.dt
+    gib = samples * PLAN_BYTES_PER_SAMPLE / 2**30
+    room = WALK_SECONDS_MAX - (total - parts["gait.steps"])
+    fits = max(int(room / cycle) - (1 if cfg.gait.closing_step else 0), 0)
+    value = cfg.gait.steps if key == "gait.steps" else getattr(cfg.planner, key.split(".")[1])
+    raise ConfigError(
+        key,
+        value,
+        f"the walk would last {total:.4g} s ({samples:.3g} samples, {gib:.3g} GiB to plan), over "
+        f"the {WALK_SECONDS_MAX:g} s limit; at a {cycle:.4g} s cycle {fits} strides fit",
+    )
 
 
 def parse_set_option(item: str) -> tuple[str, Any]:

@@ -3,9 +3,8 @@
 For a step length S, double-support ratio r and step height h, the shortest admissible cycle
 T*(S, r, h) is found first:
 
-- friction swing, three-mass: the bang-coast-bang minimum (Sec. 3.3, with M_z^pend and T_fcri(t));
-- friction swing, multibody: :func:`antislip.planner.multibody_min_cycle`;
-- quartic swing: the shortest cycle whose planned yaw moment stays within T_fcri (bisection).
+:func:`antislip.cycle.min_slip_free_cycle` (the one meaning of the minimum slip-free cycle:
+whole samples of single support, M_z^pend included, the configured swing and model).
 
 The optimiser (:func:`scipy.optimize.minimize`, derivative-free COBYQA with bounds) then
 maximises S / T over (S, r, h, α) with T = T*(S, r, h)·(1 + α), α ≥ 0, within ``fastest.*``
@@ -30,10 +29,10 @@ import numpy as np
 from scipy.optimize import minimize
 
 from .config import Config, config_to_dict
+from .cycle import min_slip_free_cycle
 from .errors import AntislipError, InfeasibleGait, UnreachablePose
 from .footsteps import DOUBLE, LEFT
-from .limits import gait_limits
-from .planner import GaitPlan, friction_min_cycle, plan, shortest_feasible_cycle
+from .planner import GaitPlan, plan
 
 __all__ = ["FastestGait", "min_cycle", "gait_constraints", "fastest_gait"]
 
@@ -41,20 +40,11 @@ CONSTRAINTS = ("zmp_margin", "translational_friction", "knee_margin", "joint_vel
 ALPHA_MAX = 1.0  # the cycle may be up to twice the slip-free minimum
 
 
-def _quartic_min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
-    def ok(c: Config) -> GaitPlan | None:
-        p = plan(c)
-        return p if p.summary["mz_ratio_max"] <= 1.0 else None
-
-    n0 = int(gait_limits(cfg).t_swing_min_s / cfg.planner.dt)  # the friction profile is faster
-    return shortest_feasible_cycle(cfg, ok, n0, what="yaw friction, quartic swing")
-
-
 def min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
-    """Shortest slip-free cycle of ``cfg`` (its swing_x and planner.model) and its plan."""
-    if cfg.gait.swing_x == "quartic":
-        return _quartic_min_cycle(cfg)
-    return friction_min_cycle(cfg)
+    """Shortest slip-free cycle of ``cfg`` (its swing_x and planner.model) and its plan:
+    :func:`antislip.cycle.min_slip_free_cycle`."""
+    found = min_slip_free_cycle(cfg)
+    return found.cycle_s, found.plan
 
 
 def gait_constraints(p: GaitPlan) -> dict[str, float]:

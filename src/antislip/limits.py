@@ -64,12 +64,12 @@ class GaitLimits:
     t_fcri_nm: float
     swing_acc_max: float
     swing_travel_m: float
-    t_swing_min_s: float
-    step_cycle_min_s: float
-    speed_max_kmh: float
-    t_swing_min_flat_s: float
-    step_cycle_min_flat_s: float
-    speed_max_flat_kmh: float
+    t_swing_bound_s: float
+    step_cycle_bound_s: float
+    speed_bound_kmh: float
+    t_swing_bound_flat_s: float
+    step_cycle_bound_flat_s: float
+    speed_bound_flat_kmh: float
     landing_time_s: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
@@ -109,11 +109,11 @@ def gait_limits(cfg: Config) -> GaitLimits:
         t_fcri_nm=tf0,
         swing_acc_max=acc,
         swing_travel_m=travel,
-        t_swing_min_s=t_min,
-        step_cycle_min_s=t_min / (1 - ds),
-        speed_max_kmh=gait.step_length / (t_min / (1 - ds)) * 3.6,
-        t_swing_min_flat_s=t_flat,
-        step_cycle_min_flat_s=t_flat / (1 - ds),
-        speed_max_flat_kmh=gait.step_length / (t_flat / (1 - ds)) * 3.6,
+        t_swing_bound_s=t_min,
+        step_cycle_bound_s=t_min / (1 - ds),
+        speed_bound_kmh=gait.step_length / (t_min / (1 - ds)) * 3.6,
+        t_swing_bound_flat_s=t_flat,
+        step_cycle_bound_flat_s=t_flat / (1 - ds),
+        speed_bound_flat_kmh=gait.step_length / (t_flat / (1 - ds)) * 3.6,
         landing_time_s=t_land,
     )

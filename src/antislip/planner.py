@@ -13,15 +13,14 @@ reference → preview control → new M_z^pend, until it changes less than ``pla
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .config import Config, config_to_dict
-from .errors import ConfigError, InfeasibleGait, UnreachablePose
+from .config import Config, check_walk_size, config_to_dict
+from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Timeline, build_timeline
 from .friction import t_fcri as t_fcri_fn
 from .io import write_json, write_npz
@@ -29,6 +28,7 @@ from .kinematics import JOINT_NAMES, leg_ik
 from .limits import GaitLimits, gait_limits, sole_mean_radius
 from .lipm import cart_table_zmp, mz_pend
 from .preview import preview_gains, preview_track
+from .provenance import provenance
 from .swing import (
     acceleration_bounds,
     bang_coast_bang_batch,
@@ -44,9 +44,6 @@ __all__ = [
     "plan",
     "CASES",
     "config_for_case",
-    "multibody_min_cycle",
-    "friction_min_cycle",
-    "shortest_feasible_cycle",
 ]
 
 #: The paper's four cases: (swing_x, zmp_compensation).
@@ -139,6 +136,7 @@ class GaitPlan:
             write_json(
                 out / "plan.json",
                 {
+                    "provenance": provenance(self.config),
                     "config": config_to_dict(self.config),
                     "limits": self.limits.as_dict(),
                     "summary": self.summary,
@@ -182,7 +180,7 @@ class GaitPlan:
 
 def _check_cycle(cfg: Config, lim: GaitLimits) -> float:
     """The numeric ``gait.cycle``, s, checked against the slip-free minimum (friction swing).
-    ``min`` is resolved before, by :func:`friction_min_cycle`."""
+    ``min`` is resolved before, by :func:`antislip.cycle.min_slip_free_cycle`."""
     gait, dt = cfg.gait, cfg.planner.dt
     r = gait.double_support_ratio
     if gait.cycle == "min":
@@ -190,15 +188,15 @@ def _check_cycle(cfg: Config, lim: GaitLimits) -> float:
     cycle = float(gait.cycle)
     if gait.swing_x == "friction":
         n_ss = int(round(cycle * (1 - r) / dt))
-        if n_ss * dt < lim.t_swing_min_s - 1e-12:
+        if n_ss * dt < lim.t_swing_bound_s - 1e-12:
             raise InfeasibleGait(
-                "yaw friction (Eqs. 20-24): step cycle",
+                "yaw friction (Eqs. 20-25): step cycle",
                 cycle,
-                lim.step_cycle_min_s,
+                lim.step_cycle_bound_s,
                 "s",
-                f"the minimum slip-free cycle is {lim.step_cycle_min_s:.4f} s "
-                f"(single support {lim.t_swing_min_s:.4f} s) at "
-                f"{lim.speed_max_kmh:.3f} km/h; use gait.cycle >= that or gait.cycle = min",
+                f"below the slip-free bound {lim.step_cycle_bound_s:.4f} s (single support "
+                f"{lim.t_swing_bound_s:.4f} s, M_z^pend = 0), {lim.speed_bound_kmh:.3f} km/h; "
+                "gait.cycle = min finds the shortest slip-free cycle",
             )
     return cycle
 
@@ -514,88 +512,6 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q)
     return stage, pelvis, q, wb, rounds
 
 
-def shortest_feasible_cycle(
-    cfg: Config, attempt_ok, n_start: int, *, what: str
-) -> tuple[float, GaitPlan]:
-    """Shortest cycle (whole samples of single support) whose plan passes ``attempt_ok``.
-
-    ``attempt_ok(cfg_at_cycle) -> GaitPlan | None``; feasibility is assumed monotone in the
-    cycle. Tries ``n_start``, grows by 10 % until feasible, then bisects. Returns the cycle, s,
-    and its plan.
-    """
-    dt, r = cfg.planner.dt, cfg.gait.double_support_ratio
-
-    def attempt(n_ss: int) -> GaitPlan | None:
-        try:
-            return attempt_ok(cfg.with_overrides({"gait.cycle": n_ss * dt / (1 - r)}))
-        except (InfeasibleGait, UnreachablePose):  # not at this cycle
-            return None
-
-    lo = hi = max(n_start, 10)
-    best = attempt(hi)
-    if best is not None:
-        return hi * dt / (1 - r), best
-    while best is None:
-        lo, hi = hi, int(math.ceil(hi * 1.1))
-        if hi * dt > 10.0:
-            raise InfeasibleGait(
-                what, hi * dt, 10.0, "s", "no single-support time up to 10 s keeps the yaw limit"
-            )
-        best = attempt(hi)
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        p = attempt(mid)
-        if p is None:
-            lo = mid
-        else:
-            hi, best = mid, p
-    return hi * dt / (1 - r), best
-
-
-def multibody_min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
-    """Shortest step cycle whose multibody plan keeps |M_z| ≤ T_fcri (friction swing), s.
-
-    Searches whole samples of single support from the three-mass minimum (each trial a full
-    multibody plan). Returns the cycle and its plan.
-    """
-    cfg = cfg.with_overrides({"planner.model": "multibody", "gait.swing_x": "friction"})
-    n0 = math.ceil(gait_limits(cfg).t_swing_min_s / cfg.planner.dt - 1e-9)
-    return shortest_feasible_cycle(cfg, _plan, n0, what="yaw friction, multibody model")
-
-
-def friction_min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
-    """Shortest step cycle at which the friction swing of ``cfg`` plans slip-free, s, and
-    its plan (``cfg``'s model and ZMP compensation; whole samples of single support).
-
-    Three-mass: from the M_z^pend = 0 minimum of :func:`antislip.limits.gait_limits` up, one
-    sample at a time (M_z^pend of the compensated pendulum may need a sample or two more, so
-    this exact scan plans fewer times than :func:`shortest_feasible_cycle`'s grow-and-bisect,
-    and assumes no monotonicity; a leg out of reach is raised, since a longer cycle does not
-    cure it). Multibody: :func:`multibody_min_cycle`.
-    """
-    cfg = cfg.with_overrides({"gait.swing_x": "friction"})
-    if cfg.planner.model == "multibody":
-        return multibody_min_cycle(cfg)
-    dt, r = cfg.planner.dt, cfg.gait.double_support_ratio
-    n0 = math.ceil(gait_limits(cfg).t_swing_min_s / dt - 1e-9)
-    last: InfeasibleGait | None = None
-    for n in range(n0, n0 + 40):
-        try:
-            c = n * dt / (1 - r)
-            return c, _plan(cfg.with_overrides({"gait.cycle": c}))
-        except InfeasibleGait as exc:
-            if not exc.limit.startswith("yaw friction"):
-                raise  # another limit (a joint range): a longer cycle is not the cure
-            last = exc
-    raise InfeasibleGait(
-        "yaw friction with M_z^pend: no slip-free single support",
-        (n0 + 40) * dt,
-        n0 * dt,
-        "s",
-        f"none within 40 samples of the minimum; last: {last}",
-    )
-
-
 def plan(config: Config, case: int | None = None) -> GaitPlan:
     """Plan a walk (Sections 3-4 of Zhao & Gao 2019).
 
@@ -616,13 +532,21 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
         UnreachablePose: an ankle leaves the leg's reach.
     """
     cfg = config_for_case(config, case)
-    if cfg.gait.cycle == "min":
-        cycle, best = friction_min_cycle(cfg)
+    search: dict[str, Any] | None = None
+    if cfg.gait.cycle == "min":  # resolved by the one search, and recorded as such
+        from .cycle import min_slip_free_cycle
+
+        found = min_slip_free_cycle(cfg, swing_x="friction")
+        search = found.as_dict()
         if cfg.gait.swing_x == "friction":
-            return dataclasses.replace(best, case=case, summary={**best.summary, "case": case})
-        cfg = cfg.with_overrides({"gait.cycle": cycle})
-    p = _plan(cfg)
-    return dataclasses.replace(p, case=case, summary={**p.summary, "case": case})
+            p = found.plan
+        else:  # the quartic swing at the friction swing's cycle (the cases compare at one speed)
+            p = _plan(cfg.with_overrides({"gait.cycle": found.cycle_s}))
+    else:
+        p = _plan(cfg)
+    return dataclasses.replace(
+        p, case=case, summary={**p.summary, "case": case, "cycle_search": search}
+    )
 
 
 def _plan(cfg: Config) -> GaitPlan:
@@ -632,6 +556,7 @@ def _plan(cfg: Config) -> GaitPlan:
     lim = gait_limits(cfg)
     rbar = sole_mean_radius(r.sole)
     cycle = _check_cycle(cfg, lim)
+    check_walk_size(cfg, cycle)  # before anything the walk's length sizes is allocated
     tl = build_timeline(
         step_length=gait.step_length,
         step_width=gait.step_width,
@@ -648,7 +573,16 @@ def _plan(cfg: Config) -> GaitPlan:
     )
     n_all = tl.t.size
     zmp_ref = reference_zmp(tl.t, tl.zmp_knots)
-    gains = preview_gains(pl.dt, r.com_height, g, pl.q_e, pl.r, pl.preview_horizon)
+    try:
+        gains = preview_gains(pl.dt, r.com_height, g, pl.q_e, pl.r, pl.preview_horizon)
+    except (np.linalg.LinAlgError, ValueError) as exc:  # no stabilising Riccati solution
+        raise ConfigError(
+            "planner.r",
+            pl.r,
+            f"the preview controller's Riccati equation (Eq. 32) has no stabilising solution "
+            f"for q_e / r = {pl.q_e / pl.r:.3g}, com_height {r.com_height:g} m, dt {pl.dt:g} s "
+            f"({exc}); the default q_e / r is 1e10",
+        ) from None
     lifts = _lift_tables(cfg, tl, rbar)
     tf_rest = float(t_fcri_fn(cfg.ground.mu_design, r.m_pend, r.m_leg, r.m_leg, 0.0, rbar, g))
     friction = gait.swing_x == "friction"

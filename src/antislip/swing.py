@@ -222,8 +222,17 @@ def bang_coast_bang_batch(
     x = np.hstack([z, np.cumsum(v[:, :-1] * dt + 0.5 * u * dt * dt, axis=1)])
     # The switching times are exact to ~1e-15 s; remove the last ulps so the landing is exact.
     err = max(float(np.max(np.abs(x[:, -1] - np.maximum(d, 0)))), float(np.max(np.abs(v[:, -1]))))
-    if err > 1e-9:
-        raise AssertionError(f"bang-coast-bang landing off by {err:.3g}")
+    if err > 1e-9 * max(1.0, float(np.max(np.abs(d)))):
+        i = int(np.argmax(np.abs(x[:, -1] - np.maximum(d, 0)) + np.abs(v[:, -1])))
+        raise InfeasibleGait(
+            "numerical: bang-coast-bang swing (Eqs. 20-25) landing",
+            float(err),
+            1e-9,
+            "m",
+            f"the swing of {n * dt:.4f} s over {float(d[i]):.4g} m does not land at rest to "
+            "1e-9 m in whole samples: the acceleration bounds are too large for the sample "
+            "period (check the masses, sole and gravity)",
+        )
     x[:, -1] = np.maximum(d, 0.0)
     v[:, -1] = 0.0
     a_held = np.hstack([u, z])

@@ -30,9 +30,11 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..friction import mean_radius_rectangle
 from ..io import write_json, write_npz
 from ..planner import GaitPlan
+from ..provenance import provenance
 from . import contact
 from .controllers import OpenLoopPlayback, joint_reference
 from .estimator import LegKinematics, StateEstimator
@@ -214,7 +216,11 @@ def simulate(
     sim = cfg.sim
     dt = float(plan.dt)
     if abs(dt - sim.timestep) > 1e-12:
-        raise ValueError(f"plan dt {dt} s differs from sim.timestep {sim.timestep} s")
+        raise ConfigError(
+            "sim.timestep",
+            sim.timestep,
+            f"must equal the plan's sample period {dt:g} s (planner.dt; one plan sample a step)",
+        )
     mu_used = cfg.ground.mu_static if mu is None else float(mu)
     pads_used = sim.compensate_pads and sim.feedforward == "inverse_dynamics"
     nominal = build_model(cfg, mu=mu_used)
@@ -322,6 +328,7 @@ def simulate(
             "sim_time_s": sim_time,
             "wall_time_s": wall,
             "setup_time_s": setup,
+            "provenance": provenance(cfg),
         }
     )
     arrays = {
