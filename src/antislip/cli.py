@@ -322,9 +322,12 @@ def cmd_fastest(args: argparse.Namespace) -> int:
     path = res.write_yaml(out / "fastest.yaml")
     from .io import write_json
 
+    from .provenance import provenance
+
     write_json(
         out / "fastest.json",
         {
+            "provenance": provenance(res.config),
             "speed_kmh": res.speed_kmh,
             "step_length": res.step_length,
             "cycle": res.cycle,
