@@ -321,7 +321,6 @@ def cmd_fastest(args: argparse.Namespace) -> int:
     out = Path(args.out)
     path = res.write_yaml(out / "fastest.yaml")
     from .io import write_json
-
     from .provenance import provenance
 
     write_json(
