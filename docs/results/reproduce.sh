@@ -49,6 +49,11 @@ done
 python examples/feedforward_modes.py > "$R/feedforward_modes.md"
 # the inverse-dynamics torque and speed peaks behind the actuator defaults (README, Configuration)
 python benchmarks/bench_actuators.py > "$R/actuators.txt"
+# the stiffer ankle admittance the README weighs against the default (robustness grid, faults)
+antislip cases --out "$R/cases_stiff_ankle" --robustness --control stabilized --quiet \
+  --set 'sim.stabilizer.cop_admittance=[0.002,0.002]'
+antislip faults --out "$R/faults_stiff_ankle" --control stabilized --quiet \
+  --set 'sim.stabilizer.cop_admittance=[0.002,0.002]'
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"
