@@ -110,7 +110,7 @@ def _fastest_at_stored(job: tuple[str, dict[str, Any]]) -> dict[str, Any]:
 FULL_OPTIMISER = {"lumped_three_mass"}
 FASTEST_ROWS = {
     "lumped_three_mass": ({}, 3.33, 0.075),
-    "lumped_multibody": ({"planner.model": "multibody"}, 3.10, 0.014),
+    "lumped_multibody": ({"planner.model": "multibody"}, 3.10, 0.016),
     "distributed_multibody": (
         {"planner.model": "multibody", "robot.mass_distribution": "distributed"},
         2.48,

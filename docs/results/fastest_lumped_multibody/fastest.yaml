@@ -1,3 +1,4 @@
+schema_version: 1
 robot:
   mass:
     trunk: 30.0
@@ -78,12 +79,12 @@ robot:
       - -0.5
       - 0.5
 gait:
-  step_length: 0.5523248051931833
+  step_length: 0.5523127297855486
   step_width: 0.172
   steps: 6
   cycle: 0.6410526315789474
   double_support_ratio: 0.05
-  step_height: 0.05168144521024451
+  step_height: 0.05215906126484354
   swing_x: friction
   zmp_compensation: true
   closing_step: true

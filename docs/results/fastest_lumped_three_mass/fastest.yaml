@@ -1,3 +1,4 @@
+schema_version: 1
 robot:
   mass:
     trunk: 30.0
