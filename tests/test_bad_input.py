@@ -85,6 +85,18 @@ def bad_value(key: str) -> st.SearchStrategy:
         return st.one_of(st.integers(), _WORDS, st.floats(0.1, 9))
     if rule == "schema":
         return st.one_of(st.integers(2, 99), _WORDS, st.just(0.5))
+    if rule == "path":  # not a string, or a file that is not there
+        return st.one_of(st.integers(), st.lists(_WORDS, min_size=1, max_size=2), _WORDS)
+    if rule == "name":  # not a name, or a name with no description to look it up in
+        return st.one_of(st.integers(), st.just("bad name!"), _WORDS)
+    if rule == "joint_angles":  # not a mapping, not angles, or no description
+        return st.one_of(
+            st.integers(),
+            _WORDS,
+            st.dictionaries(_WORDS, _WORDS, min_size=1, max_size=2),
+            st.dictionaries(_WORDS, st.floats(-1, 1), min_size=1, max_size=2),
+            st.dictionaries(_WORDS, st.floats(7, 1e6), min_size=1, max_size=2),
+        )
     num = st.floats(-1.0, 1.0)
     if rule in ("vec3", "inertia"):
         wrong_len = st.lists(num, min_size=0, max_size=6).filter(lambda v: len(v) != 3)
@@ -175,6 +187,8 @@ def _deterministic_bad(key: str) -> list:
     the key's range or kind."""
     f = FIELDS[key]
     hi, rule = f.metadata.get("hi"), f.metadata["rule"]
+    if rule == "joint_angles":
+        return ["qzz", {"qzz": 0.1}]
     if rule in ("vec3", "inertia", "range", "pair_nonneg", "polygon"):
         return ["qzz", [1.0e9] * {"vec3": 3, "inertia": 3, "polygon": 1}.get(rule, 2)]
     if hi is not None:

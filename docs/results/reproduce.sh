@@ -54,6 +54,14 @@ antislip cases --out "$R/cases_stiff_ankle" --robustness --control stabilized --
   --set 'sim.stabilizer.cop_admittance=[0.002,0.002]'
 antislip faults --out "$R/faults_stiff_ankle" --control stabilized --quiet \
   --set 'sim.stabilizer.cop_admittance=[0.002,0.002]'
+# robots from their URDF: the derived parameters
+antislip robot --json > "$R/robot_table1.json"
+antislip robot --json --config examples/romeo.yaml > "$R/robot_romeo.json"
+antislip robot --json --config examples/g1.yaml > "$R/robot_g1.json"
+for robot in romeo g1; do
+  antislip limits --json --config "examples/$robot.yaml" > "$R/limits_$robot.json"
+  antislip fastest --config "examples/$robot.yaml" --out "$R/fastest_$robot" --quiet
+done
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"

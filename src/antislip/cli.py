@@ -83,6 +83,90 @@ def cmd_limits(args: argparse.Namespace) -> int:
     return 0
 
 
+SIDES = ("left", "right")
+
+
+def _table1_parameters(cfg: Config) -> dict[str, Any]:
+    """The parametric Table 1 robot's parameters, in the keys of ``RobotParameters``."""
+    from .limits import sole_polygon
+
+    r, g = cfg.robot, cfg.robot.geometry
+    one = {
+        what: tuple(config_to_dict(getattr(r.actuators, what)).values())
+        for what in ("torque_limit_nm", "velocity_limit_rad_s", "position_limit_rad")
+    }
+    return {
+        "source": "Table 1 (parametric robot)",
+        "total_mass_kg": r.m_total,
+        "trunk_mass_kg": r.mass.trunk,
+        "thigh_mass_kg": r.mass.thigh,
+        "shank_foot_mass_kg": r.mass.shank_foot,
+        "leg_share": (r.mass.thigh + r.mass.shank_foot) / r.m_total,
+        "com_height_m": r.com_height,
+        "hip_width_m": g.hip_width,
+        "hip_height_m": g.hip_height,
+        "thigh_length_m": g.thigh_length,
+        "shank_length_m": g.shank_length,
+        "ankle_height_m": g.ankle_height,
+        "sole_polygon_m": sole_polygon(r.sole).tolist(),
+        "sole_source": "config",
+        "joint_axes": {s: ("yaw", "roll", "pitch", "pitch", "pitch", "roll") for s in SIDES},
+        **{k: dict.fromkeys(SIDES, v) for k, v in one.items()},
+    }
+
+
+def cmd_robot(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .friction import mean_radius_polygon, t_fcri
+
+    cfg = _load(args)
+    if cfg.robot.description is None:
+        d = _table1_parameters(cfg)
+    else:
+        from .robot_model import robot_parameters
+
+        d = robot_parameters(cfg.robot).as_dict()
+    # the sole's friction limit at rest in single support (Eqs. 10-12, ground.mu_design)
+    rbar = mean_radius_polygon(np.asarray(d["sole_polygon_m"], dtype=float))
+    m_pend = d["trunk_mass_kg"] + 2 * d["thigh_mass_kg"]
+    m_leg = d["shank_foot_mass_kg"]
+    g = cfg.planner.gravity
+    d["sole_mean_radius_m"] = rbar
+    d["t_fcri_nm"] = float(t_fcri(cfg.ground.mu_design, m_pend, m_leg, m_leg, 0.0, rbar, g))
+    if args.json:
+        from .io import to_jsonable
+
+        print(json.dumps(to_jsonable(d), indent=2))
+        return 0
+    print(f"robot: {d['source']}")
+    rows = [
+        ("total mass", f"{d['total_mass_kg']:.3f} kg"),
+        ("trunk (above the hip joints)", f"{d['trunk_mass_kg']:.3f} kg"),
+        ("thigh (each)", f"{d['thigh_mass_kg']:.3f} kg"),
+        ("shank + foot (each)", f"{d['shank_foot_mass_kg']:.3f} kg"),
+        ("leg share (thigh + shank + foot)", f"{d['leg_share']:.3f}"),
+        ("pendulum height (trunk + thighs)", f"{d['com_height_m']:.4f} m"),
+        ("hip width / hip height", f"{d['hip_width_m']:.4f} / {d['hip_height_m']:.4f} m"),
+        ("thigh / shank length", f"{d['thigh_length_m']:.4f} / {d['shank_length_m']:.4f} m"),
+        ("ankle height", f"{d['ankle_height_m']:.4f} m"),
+        ("sole", f"{len(d['sole_polygon_m'])} vertices, from {d['sole_source']}"),
+        ("sole mean radius r̄ (Eq. 12)", f"{d['sole_mean_radius_m']:.4f} m"),
+        (f"T_fcri at rest (μ_d {cfg.ground.mu_design:g})", f"{d['t_fcri_nm']:.3f} N*m"),
+        ("leg joint axes", "-".join(d["joint_axes"]["left"])),
+    ]
+    if "leg_joints" in d:
+        rows.insert(0, ("feet", f"{d['feet']['left']} / {d['feet']['right']}"))
+        rows.append(("left leg joints", ", ".join(d["leg_joints"]["left"])))
+    for what, unit in (("torque_limit_nm", "N*m"), ("velocity_limit_rad_s", "rad/s")):
+        values = ", ".join(f"{x:g}" for x in d[what]["left"])
+        rows.append((what.replace("_", " "), f"{values} {unit}"))
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"  {k:<{width}}  {v}")
+    return 0
+
+
 def _print_plan_summary(plan) -> None:
     s = plan.summary
     print(
@@ -383,6 +467,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_args(p)
     p.add_argument("--show", action="store_true", help="print the full resolved config (default)")
     p.set_defaults(func=cmd_config)
+
+    p = sub.add_parser("robot", help="the robot's derived parameters (three masses, sole, limits)")
+    _add_config_args(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_robot)
 
     p = sub.add_parser("limits", help="yaw-friction speed limits of a config")
     _add_config_args(p)

@@ -27,6 +27,7 @@ from .errors import ConfigError
 __all__ = [
     "Config",
     "RobotConfig",
+    "FeetConfig",
     "MassConfig",
     "SoleConfig",
     "GeometryConfig",
@@ -242,9 +243,33 @@ class ActuatorConfig:
 
 
 @dataclass(frozen=True)
-class RobotConfig:
-    """The robot: Table 1 masses, pendulum height, sole and the multibody geometry."""
+class FeetConfig:
+    """Each foot's link or sole frame in ``robot.description`` (``None``: found by name: a
+    frame on that side named sole, foot or ankle, the deepest in the tree)."""
 
+    left: str | None = _rule("name", default=None)
+    right: str | None = _rule("name", default=None)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The robot: Table 1 masses, pendulum height, sole and the multibody geometry; or a robot
+    description (URDF) read by :mod:`antislip.robot_model`.
+
+    Attributes:
+        description: a URDF file (relative to the config file's folder, or ``package://...``
+            through ``ROS_PACKAGE_PATH`` and the installed example-robot-data); ``None``: the
+            parametric Table 1 robot below.
+        feet: the description's foot links or sole frames.
+        posture: fixed angles of the description's non-leg joints, rad (a mapping).
+        stance_reach_fraction: the walking posture's hip-ankle distance, share of the leg's
+            reach (the Table 1 robot: 0.64 / 0.76 = 0.84).
+    """
+
+    description: str | None = _rule("path", default=None)
+    feet: FeetConfig = field(default_factory=FeetConfig)
+    posture: tuple[tuple[str, float], ...] = _rule("joint_angles", default=(), hi=6.3, unit="rad")
+    stance_reach_fraction: float = _rule("fraction_open", default=0.84, lo=0.5, hi=0.99)
     mass: MassConfig = field(default_factory=MassConfig)
     com_height: float = _rule("positive", default=0.7, lo=0.1, hi=4.0, unit='m')
     sole: SoleConfig = field(default_factory=SoleConfig)
@@ -570,9 +595,15 @@ class Config:
         for f in fields(SegmentsConfig):
             if getattr(self.robot.segments, f.name) == getattr(derived, f.name):
                 seg[f.name] = None
+        if self.robot.description is not None:  # the sole derived from it is derived again
+            from .robot_model import robot_parameters
+
+            derived_sole = robot_parameters(replace(self.robot, sole=SoleConfig())).sole_polygon_m
+            if self.robot.sole.polygon == derived_sole:
+                data["robot"]["sole"]["polygon"] = None
         for key, value in overrides.items():
             _set_dotted(data, key, value)
-        return _finish(_build(Config, data, ""))
+        return _finish(_build(Config, data, ""), user_keys=overrides)
 
 
 class _Loader(yaml.SafeLoader):
@@ -641,6 +672,8 @@ def _bounded(key: str, f: dataclasses.Field, v: Any) -> Any:
     """``v`` (already checked against its rule) within the field's plausibility bounds."""
     lo, hi = f.metadata.get("lo"), f.metadata.get("hi")
     if v is None or isinstance(v, str) or (lo is None and hi is None):
+        return v
+    if f.metadata.get("rule") == "joint_angles":
         return v
     unit = f.metadata.get("unit", "")
     unit = f" {unit}" if unit else ""
@@ -716,6 +749,35 @@ def _check_rule(key: str, f: dataclasses.Field, v: Any) -> Any:
         if v < 1:
             raise ConfigError(key, v, "must be >= 1")
         return v
+    if rule == "path":
+        if v is None:
+            return None
+        if not isinstance(v, str) or not v.strip():
+            raise ConfigError(key, v, "must be a file path (a string) or null")
+        return v.strip()
+    if rule == "name":
+        if v is None:
+            return None
+        if not isinstance(v, str) or not v.strip() or not re.fullmatch(r"[\w.\-/]+", v.strip()):
+            raise ConfigError(key, v, "must be a link or frame name (letters, digits, _ . - /)")
+        return v.strip()
+    if rule == "joint_angles":
+        items = v.items() if isinstance(v, dict) else v
+        if not isinstance(v, (dict, list, tuple)):
+            raise ConfigError(key, v, "must be a mapping of joint names to angles (rad)")
+        out = []
+        for item in items:
+            if not isinstance(item, (list, tuple)) or len(item) != 2:
+                raise ConfigError(key, v, "must be a mapping of joint names to angles (rad)")
+            name, angle = item
+            if not isinstance(name, str) or not re.fullmatch(r"[\w.\-/]+", name):
+                raise ConfigError(f"{key}.{name}", angle, "must be a joint name")
+            x = _check_number(f"{key}.{name}", angle)
+            if abs(x) > f.metadata["hi"]:
+                hi = f.metadata["hi"]
+                raise ConfigError(f"{key}.{name}", angle, f"must be within +-{hi} rad")
+            out.append((name, x))
+        return tuple(sorted(out))
     if rule == "schema":
         if v != SCHEMA_VERSION or isinstance(v, bool):
             raise ConfigError(
@@ -818,6 +880,9 @@ def _set_dotted(data: dict, key: str, value: Any) -> None:
         if not isinstance(node, dict) or p not in node or not isinstance(node[p], dict):
             raise ConfigError(key, value, f"unknown key {'.'.join(parts[: i + 1])!r}")
         node = node[p]
+    if parts[:-1] == ["robot", "posture"]:  # a mapping of the description's joints
+        node[parts[-1]] = value
+        return
     if parts[-1] not in node:
         if key in _MOVED:
             raise ConfigError(key, value, f"moved to {_MOVED[key]}")
@@ -828,7 +893,14 @@ def _set_dotted(data: dict, key: str, value: Any) -> None:
 def config_to_dict(cfg: Any) -> Any:
     """Plain nested dict (YAML-ready) of a config dataclass."""
     if is_dataclass(cfg):
-        return {f.name: config_to_dict(getattr(cfg, f.name)) for f in fields(cfg)}
+        return {
+            f.name: (
+                dict(getattr(cfg, f.name))
+                if f.metadata.get("rule") == "joint_angles"
+                else config_to_dict(getattr(cfg, f.name))
+            )
+            for f in fields(cfg)
+        }
     if isinstance(cfg, tuple):
         return [config_to_dict(x) for x in cfg]
     return cfg
@@ -890,6 +962,36 @@ def _resolve_segments(robot: RobotConfig) -> RobotConfig:
             ((m_t + 2.0 * m_th) * z_rel - 2.0 * m_th * dz) / m_t,
         )
     return replace(robot, segments=SegmentsConfig(**vals))
+
+
+def _check_description(r: RobotConfig) -> None:
+    """A robot description loads, with its feet, legs and posture (one line if not); without
+    one, ``robot.feet`` and ``robot.posture`` have nothing to name."""
+    if r.description is None:
+        for side in ("left", "right"):
+            if getattr(r.feet, side) is not None:
+                raise ConfigError(
+                    f"robot.feet.{side}", getattr(r.feet, side), "needs robot.description"
+                )
+        if r.posture:
+            name, v = r.posture[0]
+            raise ConfigError(f"robot.posture.{name}", v, "needs robot.description")
+        return
+    from .robot_model import robot_parameters  # pinocchio only with a description
+
+    robot_parameters(r)
+
+
+def require_parametric(cfg: Config, what: str) -> None:
+    """Refuse, in one line, to plan or simulate a described robot: so far only
+    ``antislip robot`` reads a description (its planning and simulation come next)."""
+    if cfg.robot.description is not None:
+        raise ConfigError(
+            "robot.description",
+            cfg.robot.description,
+            f"{what} a robot from its description is not supported yet; `antislip robot` "
+            "prints its derived parameters (the planner and simulator use the Table 1 robot)",
+        )
 
 
 def _check_consistency(cfg: Config) -> None:
@@ -1011,7 +1113,13 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
             if not isinstance(loaded, dict):
                 raise ConfigError("--config", str(path), "must hold a mapping at the top level")
             data = loaded
+    user_keys = {**_dotted(data), **(overrides or {})}
     cfg = _build(Config, data, "")
+    if path is not None and cfg.robot.description is not None:  # relative to the config file
+        from .robot_model import resolve_path
+
+        desc = str(resolve_path(cfg.robot.description, Path(path).resolve().parent))
+        cfg = replace(cfg, robot=replace(cfg.robot, description=desc))
     if overrides:
         # Overrides of unset (None) optional values must still be accepted: apply on the
         # unresolved dict so presets are filled after the user's choices.
@@ -1019,12 +1127,62 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
         for key, value in overrides.items():
             _set_dotted(d, key, value)
         cfg = _build(Config, d, "")
-    return _finish(cfg)
+    return _finish(cfg, user_keys=user_keys)
 
 
-def _finish(cfg: Config) -> Config:
-    """The one finishing step of :func:`load_config` and :meth:`Config.with_overrides`: the
-    cross-key rules, then the segments derived from the preset and the geometry."""
+def _dotted(data: Any, prefix: str = "") -> dict[str, Any]:
+    """A nested mapping's leaves by dotted key."""
+    if not isinstance(data, dict):
+        return {prefix[:-1]: data} if prefix else {}
+    return {k: v for name, d in data.items() for k, v in _dotted(d, f"{prefix}{name}.").items()}
+
+
+#: What a robot description determines (the three-mass model and the leg geometry).
+DERIVED_FROM_DESCRIPTION = ("robot.mass.", "robot.com_height", "robot.geometry.")
+
+
+def _from_description(cfg: Config, user_keys) -> Config:
+    """With ``robot.description``: the masses, the pendulum height, the leg geometry and (unless
+    given) the sole polygon from :func:`antislip.robot_model.robot_parameters`; setting one of
+    those by hand as well is refused by name."""
+    if cfg.robot.description is None:
+        return cfg
+    from .robot_model import robot_parameters
+
+    p = robot_parameters(cfg.robot)
+    r = cfg.robot
+    mass = MassConfig(
+        trunk=p.trunk_mass_kg, thigh=p.thigh_mass_kg, shank_foot=p.shank_foot_mass_kg
+    )
+    geometry = GeometryConfig(
+        thigh_length=p.thigh_length_m,
+        shank_length=p.shank_length_m,
+        ankle_height=p.ankle_height_m,
+        hip_width=p.hip_width_m,
+        hip_height=p.hip_height_m,
+    )
+    sole = r.sole if r.sole.polygon is not None else replace(r.sole, polygon=p.sole_polygon_m)
+    out = replace(
+        cfg,
+        robot=replace(r, mass=mass, geometry=geometry, com_height=p.com_height_m, sole=sole),
+    )
+    derived = _dotted(config_to_dict(out))
+    for key, value in dict(user_keys).items():  # a written-out config reads back unchanged
+        if key.startswith(DERIVED_FROM_DESCRIPTION) and not (
+            _is_number(value) and math.isclose(value, derived.get(key, math.nan), rel_tol=1e-12)
+        ):
+            raise ConfigError(
+                key, value, "is derived from robot.description (`antislip robot` prints it)"
+            )
+    return out
+
+
+def _finish(cfg: Config, user_keys: dict[str, Any] | None = None) -> Config:
+    """The one finishing step of :func:`load_config` and :meth:`Config.with_overrides`: a robot
+    description's derived values, the cross-key rules, then the segments derived from the
+    preset and the geometry."""
+    _check_description(cfg.robot)
+    cfg = _from_description(cfg, user_keys or {})
     _check_consistency(cfg)
     return replace(cfg, robot=_resolve_segments(cfg.robot))
 

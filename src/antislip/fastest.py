@@ -32,6 +32,7 @@ from .config import Config, config_to_dict
 from .cycle import min_slip_free_cycle
 from .errors import AntislipError, InfeasibleGait, UnreachablePose
 from .footsteps import DOUBLE, LEFT
+from .limits import sole_polygon
 from .planner import GaitPlan, plan
 
 __all__ = ["FastestGait", "min_cycle", "gait_constraints", "fastest_gait"]
@@ -47,15 +48,38 @@ def min_cycle(cfg: Config) -> tuple[float, GaitPlan]:
     return found.cycle_s, found.plan
 
 
+def _polygon_margin(poly: np.ndarray, pts: np.ndarray) -> float:
+    """Smallest signed distance of ``pts`` (k, 2) to the edges of the convex CCW polygon
+    (> 0 inside), m."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    e = b - a
+    n = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]  # outward
+    d = (a * n).sum(axis=1)[None, :] - pts @ n.T
+    return float(np.min(d))
+
+
+def _leg_limits(cfg: Config) -> tuple[np.ndarray, float]:
+    """The twelve leg joints' speed limits, rad/s, and the sign of a bent knee's angle."""
+    if cfg.robot.description is None:
+        return np.array(cfg.robot.actuators.per_joint("velocity_limit_rad_s")), 1.0
+    from .robot_model import leg_ik_of
+
+    ik = leg_ik_of(cfg.robot)
+    p = ik.params
+    v = np.array(p.velocity_limit_rad_s["left"] + p.velocity_limit_rad_s["right"])
+    knee = float(ik.q_walk[ik.idx_q["left"][3]])
+    return v, float(np.sign(knee) or 1.0)
+
+
 def gait_constraints(p: GaitPlan) -> dict[str, float]:
     """Slack of each constraint (>= 0 feasible) on a plan, in the constraint's own unit."""
     cfg = p.config
     f = cfg.fastest
     ss = p.support != DOUBLE
     ank = np.where((p.support == LEFT)[:, None], p.ankle_left, p.ankle_right)
-    rel = np.abs(p.zmp_model - ank[:, :2])[ss]
-    half = np.array([cfg.robot.sole.length / 2, cfg.robot.sole.width / 2])
-    margin = float(np.min(half - rel))
+    rel = (p.zmp_model - ank[:, :2])[ss]
+    rel[:, 1] *= np.where(p.support[ss] == LEFT, 1.0, -1.0)  # the right sole is mirrored
+    margin = _polygon_margin(sole_polygon(cfg.robot.sole), rel)
     # whole-robot force of the three-mass model (the multibody one when planned with it)
     g = cfg.planner.gravity
     r = cfg.robot
@@ -66,11 +90,11 @@ def gait_constraints(p: GaitPlan) -> dict[str, float]:
     )
     fr = float(np.max(np.hypot(force[:, 0], force[:, 1]) / force[:, 2]))
     qd = np.gradient(p.q, p.dt, axis=0)
-    v_max = np.array(cfg.robot.actuators.per_joint("velocity_limit_rad_s"))
+    v_max, knee_sign = _leg_limits(cfg)
     return {
         "zmp_margin": margin - f.zmp_margin,
         "translational_friction": cfg.ground.mu_design - fr,
-        "knee_margin": float(np.min(p.q[:, [3, 9]])) - f.knee_margin_rad,
+        "knee_margin": float(np.min(knee_sign * p.q[:, [3, 9]])) - f.knee_margin_rad,
         "joint_velocity": float(np.min(v_max - np.max(np.abs(qd), axis=0))),
     }
 

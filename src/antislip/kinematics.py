@@ -24,6 +24,7 @@ __all__ = [
     "leg_fk",
     "leg_ik",
     "standing_thigh_com_offset",
+    "range_violation",
     "JOINT_NAMES",
     "LEG_JOINTS",
 ]
@@ -218,3 +219,15 @@ def standing_thigh_com_offset(
     fk = leg_fk(q, np.array([[0.0, 0.0, hip_above_ankle]]), np.eye(3), thigh_length, shank_length)
     d = fk["p_world_knee"][0] - np.array([0.0, 0.0, hip_above_ankle])
     return float(com_fraction * d[0]), float(com_fraction * d[2])
+
+
+def range_violation(
+    q: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float = 1e-9
+) -> tuple[int, int, float] | None:
+    """The sample, joint and bound of the joint angle farthest outside ``[lower, upper]``
+    (by more than ``tol``, rad), or ``None`` when every angle of ``q`` (N, J) is inside."""
+    over = np.maximum(q - upper, lower - q)  # > 0 outside the range
+    k, j = np.unravel_index(int(np.argmax(over)), over.shape)
+    if over[k, j] <= tol:
+        return None
+    return int(k), int(j), float(upper[j] if q[k, j] > upper[j] else lower[j])

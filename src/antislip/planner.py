@@ -19,12 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from .config import Config, check_walk_size, config_to_dict
+from .config import Config, check_walk_size, config_to_dict, require_parametric
 from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Timeline, build_timeline
 from .friction import t_fcri as t_fcri_fn
 from .io import write_json, write_npz
-from .kinematics import JOINT_NAMES, leg_ik
+from .kinematics import JOINT_NAMES, leg_ik, range_violation
 from .limits import GaitLimits, gait_limits, sole_mean_radius
 from .lipm import cart_table_zmp, mz_pend
 from .preview import preview_gains, preview_track
@@ -375,7 +375,19 @@ def _three_mass_stage(
 def _hip_and_joints(
     cfg: Config, tl: Timeline, com: np.ndarray, pos: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Pelvis (CoM minus the fixed offset, upright trunk) and the joint angles by IK."""
+    """Pelvis (CoM minus the fixed offset, upright trunk) and the joint angles by IK.
+
+    A described robot (``robot.description``): the base at the pendulum's mass centre plus its
+    walking-posture offset, and :class:`antislip.robot_model.LegIK` for the legs; the pelvis
+    returned is the base."""
+    if cfg.robot.description is not None:
+        from .robot_model import leg_ik_of
+
+        ik = leg_ik_of(cfg.robot)
+        base = com + np.asarray(ik.params.base_from_pendulum_m)
+        q = ik.solve(tl.t, base, {"left": pos[0], "right": pos[1]})
+        ik.check_ranges(tl.t, q)
+        return base, q
     geo = cfg.robot.geometry
     pelvis = com - np.array([0.0, 0.0, cfg.robot.com_height - geo.hip_height])
     q = np.empty((tl.t.size, 12))
@@ -395,14 +407,22 @@ def _hip_and_joints(
     return pelvis, q
 
 
+def _joint_names(cfg: Config) -> tuple[str, ...]:
+    """The twelve leg joints' names, left leg then right, hip first."""
+    if cfg.robot.description is None:
+        return JOINT_NAMES
+    from .robot_model import leg_ik_of
+
+    return leg_ik_of(cfg.robot).names
+
+
 def _check_joint_ranges(cfg: Config, t: np.ndarray, q: np.ndarray) -> None:
     """Every planned joint angle within ``robot.actuators.position_limit_rad``, or
     :class:`InfeasibleGait` naming the joint, the angle, the bound and the time."""
     lo, hi = np.array(cfg.robot.actuators.per_joint("position_limit_rad"), dtype=float).T
-    over = np.maximum(q - hi, lo - q)  # > 0 outside the range
-    k, j = np.unravel_index(int(np.argmax(over)), over.shape)
-    if over[k, j] > 1e-9:
-        bound = hi[j] if q[k, j] > hi[j] else lo[j]
+    hit = range_violation(q, lo, hi)
+    if hit is not None:
+        k, j, bound = hit
         joint = JOINT_NAMES[j].split("_", 1)[1]
         raise InfeasibleGait(
             f"joint range robot.actuators.position_limit_rad.{joint} ({JOINT_NAMES[j]})",
@@ -531,6 +551,8 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
             M_z^pend leaves no admissible swing acceleration.
         UnreachablePose: an ankle leaves the leg's reach.
     """
+    if config.planner.model == "multibody":
+        require_parametric(config, "planning with planner.model: multibody")
     cfg = config_for_case(config, case)
     search: dict[str, Any] | None = None
     if cfg.gait.cycle == "min":  # resolved by the one search, and recorded as such
@@ -671,7 +693,7 @@ def _plan(cfg: Config) -> GaitPlan:
         mz_pend=mz_pend_all,
         t_fcri=tf_all,
         q=q,
-        joint_names=JOINT_NAMES,
+        joint_names=_joint_names(cfg),
         case=None,
         config=cfg,
         timeline=tl,

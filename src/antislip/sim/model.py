@@ -48,7 +48,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..config import Config
+from ..config import Config, require_parametric
 from ..errors import ConfigError
 from ..io import atomic_write
 from ..kinematics import JOINT_NAMES, LEG_JOINTS
@@ -141,6 +141,7 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
     Raises:
         ConfigError: a polygonal sole (the pads cover rectangles only) or ``mu`` < 0.
     """
+    require_parametric(cfg, "simulating")
     r, geo, seg, sim = cfg.robot, cfg.robot.geometry, cfg.robot.segments, cfg.sim
     mu = cfg.ground.mu_static if mu is None else float(mu)
     if not mu >= 0.0:

@@ -1,0 +1,301 @@
+"""Robots from their URDF (`antislip.robot_model`): legs, feet, three masses, sole, limits."""
+
+from __future__ import annotations
+
+import json
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pinocchio")
+
+from antislip import load_config  # noqa: E402
+from antislip.cli import main  # noqa: E402
+from antislip.robot_model import (  # noqa: E402
+    load_description,
+    package_dirs,
+    resolve_path,
+    robot_parameters,
+)
+
+EXAMPLES = Path(__file__).parents[1] / "examples"
+ROBOTS = {
+    # config, hip axes, left leg joints
+    "romeo": ("romeo.yaml", ("yaw", "roll", "pitch")),
+    "g1": ("g1.yaml", ("pitch", "roll", "yaw")),
+}
+
+
+def _params(name: str):
+    return robot_parameters(load_config(EXAMPLES / ROBOTS[name][0]).robot)
+
+
+def _urdf_masses(path: Path, hip_joints: dict[str, str], knees: dict[str, str]):
+    """Hand sums over the URDF's links: total, trunk (not below a hip joint), thigh (below
+    the hip, not below the knee) and shank + foot (below the knee), per side."""
+    root = ET.parse(path).getroot()
+    mass = {
+        link.get("name"): float(link.find("inertial/mass").get("value"))
+        for link in root.findall("link")
+        if link.find("inertial/mass") is not None
+    }
+    children: dict[str, list[str]] = {}
+    child_of_joint = {}
+    for j in root.findall("joint"):
+        children.setdefault(j.find("parent").get("link"), []).append(j.find("child").get("link"))
+        child_of_joint[j.get("name")] = j.find("child").get("link")
+
+    def below(link: str) -> set[str]:
+        out, todo = set(), [link]
+        while todo:
+            k = todo.pop()
+            out.add(k)
+            todo += children.get(k, [])
+        return out
+
+    total = sum(mass.values())
+    legs, out = set(), {}
+    for side in ("left", "right"):
+        leg = below(child_of_joint[hip_joints[side]])
+        shank = below(child_of_joint[knees[side]])
+        legs |= leg
+        out[side] = (
+            sum(mass.get(k, 0.0) for k in leg - shank),
+            sum(mass.get(k, 0.0) for k in shank),
+        )
+    trunk = sum(m for k, m in mass.items() if k not in legs)
+    return total, trunk, out
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_three_masses_equal_hand_sums_over_the_urdf_links(name):
+    p = _params(name)
+    hips = {s: p.leg_joints[s][0] for s in ("left", "right")}
+    knees = {s: p.leg_joints[s][3] for s in ("left", "right")}
+    total, trunk, legs = _urdf_masses(Path(p.source), hips, knees)
+    assert p.total_mass_kg == pytest.approx(total, rel=1e-9)
+    assert p.trunk_mass_kg == pytest.approx(trunk, rel=1e-9)
+    assert p.thigh_mass_kg == pytest.approx(np.mean([legs[s][0] for s in legs]), rel=1e-9)
+    assert p.shank_foot_mass_kg == pytest.approx(np.mean([legs[s][1] for s in legs]), rel=1e-9)
+    assert p.trunk_mass_kg + 2 * (p.thigh_mass_kg + p.shank_foot_mass_kg) == pytest.approx(
+        p.total_mass_kg, rel=1e-9
+    )
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_legs_joint_orders_sole_and_limits(name):
+    p = _params(name)
+    hip_axes = ROBOTS[name][1]
+    for side in ("left", "right"):
+        assert p.joint_axes[side] == (*hip_axes, "pitch", "pitch", "roll")
+        assert len(p.leg_joints[side]) == 6
+        assert all(t > 0 for t in p.torque_limit_nm[side])
+        assert all(lo < hi for lo, hi in p.position_limit_rad[side])
+    assert p.leg_joints["left"] != p.leg_joints["right"]
+    poly = np.asarray(p.sole_polygon_m)
+    # convex and counter-clockwise, and the ankle stands on it
+    d = np.roll(poly, -1, axis=0) - poly
+    e = np.roll(d, -1, axis=0)
+    assert np.all(d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0] > 0)
+    assert poly[:, 0].min() < 0 < poly[:, 0].max() and poly[:, 1].min() < 0 < poly[:, 1].max()
+    assert 0.0 < p.ankle_height_m < p.hip_height_m < p.com_height_m + 0.5
+    assert 0.05 < p.hip_width_m < 0.4 and 0.1 < p.leg_share < 0.4
+
+
+def test_the_walking_posture_is_the_stated_reach():
+    """A lower stance fraction bends the knees more: the hips and the pendulum sink."""
+    base = load_config(EXAMPLES / "romeo.yaml", {"robot.stance_reach_fraction": 0.84})
+    hi = robot_parameters(base.robot)
+    lo = robot_parameters(base.with_overrides({"robot.stance_reach_fraction": 0.75}).robot)
+    reach = hi.thigh_length_m + hi.shank_length_m
+    assert hi.hip_height_m - lo.hip_height_m == pytest.approx(0.09 * reach, rel=0.05)
+    assert lo.com_height_m < hi.com_height_m
+
+
+def test_feet_are_found_by_name_when_not_given():
+    cfg = load_config(
+        overrides={
+            "robot.description": "package://example-robot-data/robots/romeo_description/urdf/"
+            "romeo_small.urdf"
+        }
+    )
+    assert robot_parameters(cfg.robot).feet == {"left": "l_sole", "right": "r_sole"}
+
+
+def test_paths_resolve_relative_to_the_config_and_through_package_uris(tmp_path):
+    urdf = resolve_path(
+        "package://example-robot-data/robots/romeo_description/urdf/romeo_small.urdf"
+    )
+    assert urdf.is_file() and any(str(urdf).startswith(d) for d in package_dirs())
+    (tmp_path / "robot.urdf").write_text(urdf.read_text())
+    (tmp_path / "cfg.yaml").write_text("robot: {description: robot.urdf}\n")
+    cfg = load_config(tmp_path / "cfg.yaml")
+    assert cfg.robot.description == str(tmp_path / "robot.urdf")
+
+
+def test_robot_command_prints_json_with_the_total(capsys):
+    assert main(["robot", "--json", "--config", str(EXAMPLES / "g1.yaml")]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["total_mass_kg"] == pytest.approx(_params("g1").total_mass_kg)
+    assert main(["robot", "--json"]) == 0  # the Table 1 robot
+    assert json.loads(capsys.readouterr().out)["total_mass_kg"] == pytest.approx(70.0)
+
+
+ROMEO = "package://example-robot-data/robots/romeo_description/urdf/romeo_small.urdf"
+
+
+def _broken(tmp_path: Path, what: str) -> str:
+    text = resolve_path(ROMEO).read_text()
+    if what == "malformed":
+        text = text[: len(text) // 2]
+    elif what == "missing mesh":
+        text = text.replace("collision/LAnkleRoll.dae", "collision/NoSuchMesh.dae")
+    p = tmp_path / f"{what.replace(' ', '_')}.urdf"
+    p.write_text(text)
+    return str(p)
+
+
+@pytest.mark.parametrize(
+    "sets, needle",
+    [
+        (["robot.description={malformed}"], "not a valid URDF"),
+        (["robot.description={missing mesh}"], "collision geometry"),
+        (["robot.description=/no/such/robot.urdf"], "file not found"),
+        (["robot.description=package://nowhere/robot.urdf"], "package not found"),
+        ([f"robot.description={ROMEO}", "robot.feet.left=LKneePitchLink"], "a leg needs 6"),
+        ([f"robot.description={ROMEO}", "robot.feet.left=no_link"], "no such link"),
+        ([f"robot.description={ROMEO}", "robot.posture.NoJoint=0.1"], "no such joint"),
+        ([f"robot.description={ROMEO}", "robot.posture.LHipYaw=0.1"], "leg joint"),
+        (["robot.feet.left=l_sole"], "needs robot.description"),
+    ],
+)
+def test_descriptions_that_cannot_serve_are_one_line_exit_2(sets, needle, tmp_path, capsys):
+    files = {f"{{{w}}}": _broken(tmp_path, w) for w in ("malformed", "missing mesh")}
+    argv = ["robot"]
+    for s in sets:
+        for k, v in files.items():
+            s = s.replace(k, v)
+        argv += ["--set", s]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err, err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--quiet"],
+        ["plan", "--no-plots", "--set", "planner.model=multibody"],
+    ],
+    ids=["simulate", "multibody"],
+)
+def test_what_is_not_built_yet_is_refused_by_name(argv, tmp_path, capsys):
+    """The simulator and the multibody model do not read descriptions yet: one line, exit 2,
+    rather than the Table 1 robot in the described robot's place."""
+    out = tmp_path / "out"
+    rc = main([argv[0], "--out", str(out), "--config", str(EXAMPLES / "g1.yaml"), *argv[1:]])
+    err = capsys.readouterr().err
+    assert rc == 2 and "robot.description" in err and "not supported yet" in err, err
+    assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_leg_ik_round_trip_for_each_joint_order(name):
+    """FK of the IK's answer meets the target to 1e-6 m and 1e-6 rad along a trajectory that
+    moves the base and both ankles (yaw-roll-pitch Romeo, pitch-roll-yaw G1)."""
+    import pinocchio as pin
+
+    from antislip.robot_model import leg_ik_of
+
+    ik = leg_ik_of(load_config(EXAMPLES / ROBOTS[name][0]).robot)
+    m, d = ik.model, ik.data
+    pin.forwardKinematics(m, d, ik.q_walk)
+    ankle0 = {s: d.oMi[ik.ankle[s]].translation.copy() for s in ("left", "right")}
+    t = np.arange(600) * 1e-3
+    base = ik.q_walk[:3] + np.stack([0.1 * np.sin(t), 0.01 * np.sin(3 * t), -0.01 * t], 1)
+    swing = np.stack([0.08 * np.sin(4 * t), 0 * t, 0.03 * np.abs(np.sin(4 * t))], 1)
+    ankles = {"left": ankle0["left"] + swing, "right": ankle0["right"] - swing * [1, 0, 0]}
+    q = ik.solve(t, base, ankles)
+    worst = 0.0
+    for k in range(0, t.size, 37):
+        qq = ik.q_walk.copy()
+        qq[:3] = base[k]
+        for c, s in enumerate(("left", "right")):
+            qq[ik.idx_q[s]] = q[k, 6 * c : 6 * c + 6]
+        pin.forwardKinematics(m, d, qq)
+        for s in ("left", "right"):
+            M = d.oMi[ik.ankle[s]]
+            worst = max(worst, np.abs(M.translation - ankles[s][k]).max())
+            worst = max(worst, np.abs(pin.log3(M.rotation.T @ ik.R_ankle[s])).max())
+    assert worst < 1e-6
+
+
+def test_a_joint_limit_that_blocks_the_plan_names_leg_joint_and_time():
+    """Romeo at the Table 1 robot's posture (84 % of the reach) needs more ankle pitch than
+    its -0.52 rad."""
+    from antislip import InfeasibleGait, plan
+
+    cfg = load_config(EXAMPLES / "romeo.yaml", {"robot.stance_reach_fraction": 0.84})
+    with pytest.raises(InfeasibleGait, match=r"left leg's LAnklePitch.*at t = \d") as ei:
+        plan(cfg.with_overrides({"gait.steps": 2}), case=1)
+    assert "\n" not in str(ei.value)
+
+
+def test_a_described_robot_plans_slip_free_with_its_own_joints():
+    from antislip import plan
+
+    cfg = load_config(EXAMPLES / "g1.yaml", {"gait.steps": 2})
+    p = plan(cfg, case=1)
+    assert p.joint_names[0] == "left_hip_pitch_joint" and len(p.joint_names) == 12
+    assert np.all(np.abs(p.mz_required) <= p.t_fcri + 1e-9)
+    assert p.config.robot.mass.trunk == pytest.approx(_params("g1").trunk_mass_kg)
+    assert p.summary["zmp_model_err_rms_m"][0] < 0.005
+
+
+def test_a_loaded_description_names_its_legs():
+    d = load_description(ROMEO)
+    assert d.legs["left"][0] == "LHipYaw" and d.legs["right"][-1] == "RAnkleRoll"
+
+
+@pytest.mark.parametrize("name", ["table1", "romeo", "g1"])
+def test_the_readme_robot_table_is_what_antislip_robot_prints(name, capsys):
+    """docs/results/robot_*.json (the README's table) is what the command prints today."""
+    stored = json.loads((EXAMPLES.parent / "docs" / "results" / f"robot_{name}.json").read_text())
+    argv = ["robot", "--json"]
+    if name != "table1":
+        argv += ["--config", str(EXAMPLES / f"{name}.yaml")]
+    assert main(argv) == 0
+    now = json.loads(capsys.readouterr().out)
+    for key in ("total_mass_kg", "trunk_mass_kg", "thigh_mass_kg", "shank_foot_mass_kg",
+                "com_height_m", "hip_width_m", "ankle_height_m", "t_fcri_nm"):  # fmt: skip
+        assert now[key] == pytest.approx(stored[key], rel=1e-9), key
+    np.testing.assert_allclose(now["sole_polygon_m"], stored["sole_polygon_m"], rtol=1e-9)
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_the_readme_limits_of_each_robot(name, capsys):
+    """docs/results/limits_<robot>.json: the minimum slip-free cycle of the example config."""
+    stored = json.loads((EXAMPLES.parent / "docs" / "results" / f"limits_{name}.json").read_text())
+    assert main(["limits", "--json", "--config", str(EXAMPLES / f"{name}.yaml")]) == 0
+    now = json.loads(capsys.readouterr().out)
+    for key in ("t_fcri_nm", "step_cycle_bound_s", "step_cycle_min_s", "speed_max_kmh"):
+        assert now[key] == pytest.approx(stored[key], rel=1e-9), key
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_the_readme_fastest_gait_of_each_robot(name):
+    """The optimiser finds the stored fastest slip-free gait again (README table), with every
+    constraint met; G1's is bound by yaw friction, Romeo's by a joint speed."""
+    from antislip.fastest import fastest_gait
+
+    stored = json.loads(
+        (EXAMPLES.parent / "docs" / "results" / f"fastest_{name}" / "fastest.json").read_text()
+    )
+    f = fastest_gait(load_config(EXAMPLES / ROBOTS[name][0]))
+    assert f.speed_kmh == pytest.approx(stored["speed_kmh"], rel=1e-6)
+    assert all(v >= -1e-9 for v in f.constraints.values()), f.constraints
+    binding = {"g1": "yaw friction", "romeo": "joint_velocity"}[name]
+    assert f.active[0].startswith(binding), f.active
