@@ -185,15 +185,12 @@ def test_descriptions_that_cannot_serve_are_one_line_exit_2(sets, needle, tmp_pa
 
 @pytest.mark.parametrize(
     "argv",
-    [
-        ["simulate", "--quiet"],
-        ["plan", "--no-plots", "--set", "planner.model=multibody"],
-    ],
-    ids=["simulate", "multibody"],
+    [["simulate", "--quiet"], ["cases", "--quiet", "--control", "stabilized"]],
+    ids=["simulate", "cases"],
 )
 def test_what_is_not_built_yet_is_refused_by_name(argv, tmp_path, capsys):
-    """The simulator and the multibody model do not read descriptions yet: one line, exit 2,
-    rather than the Table 1 robot in the described robot's place."""
+    """The simulator does not read descriptions yet: one line, exit 2, rather than the Table 1
+    robot in the described robot's place."""
     out = tmp_path / "out"
     rc = main([argv[0], "--out", str(out), "--config", str(EXAMPLES / "g1.yaml"), *argv[1:]])
     err = capsys.readouterr().err
@@ -299,3 +296,71 @@ def test_the_readme_fastest_gait_of_each_robot(name):
     assert all(v >= -1e-9 for v in f.constraints.values()), f.constraints
     binding = {"g1": "yaw friction", "romeo": "joint_velocity"}[name]
     assert f.active[0].startswith(binding), f.active
+
+
+def test_whole_body_model_of_a_described_robot_matches_pinocchio_centroidal_dynamics():
+    """The multibody ZMP and yaw moment of a G1 plan (every body, the arms and torso merged
+    at the posture) against pinocchio's centroidal momentum rate of the same motion: the ZMP
+    to 0.05 mm (measured 0.014 mm at most; the two take the finite differences differently)
+    and M_z about the origin to 1e-3 N*m."""
+    import pinocchio as pin
+
+    from antislip import plan
+    from antislip.multibody import whole_body
+    from antislip.robot_model import leg_ik_of
+
+    cfg = load_config(EXAMPLES / "g1.yaml", {"gait.steps": 2})
+    p = plan(cfg, case=1)
+    wb = whole_body(cfg, p.pelvis, p.q, p.dt)
+    ik = leg_ik_of(cfg.robot)
+    m = ik.model
+    d = m.createData()
+    cols = ik.idx_q["left"] + ik.idx_q["right"]
+    mass = sum(inertia.mass for inertia in m.inertias)
+    g = np.array([0.0, 0.0, cfg.planner.gravity])
+
+    def q_at(k: int) -> np.ndarray:
+        q = ik.q_walk.copy()
+        q[:3] = p.pelvis[k]
+        q[cols] = p.q[k]
+        return q
+
+    for k in range(2900, 5200, 77):
+        qm, q0, qp = q_at(k - 1), q_at(k), q_at(k + 1)
+        v = pin.difference(m, qm, qp) / (2 * p.dt)
+        a = (pin.difference(m, q0, qp) - pin.difference(m, qm, q0)) / p.dt**2
+        pin.computeCentroidalMomentumTimeVariation(m, d, q0, v, a)
+        force = d.dhg.linear + mass * g
+        m0 = np.cross(pin.centerOfMass(m, d, q0), force) + d.dhg.angular
+        np.testing.assert_allclose(wb.zmp[k], [-m0[1] / force[2], m0[0] / force[2]], atol=5e-5)
+        assert abs(wb.moment_origin[k, 2] - m0[2]) < 1e-3
+
+
+def test_the_multibody_planner_corrects_a_described_robot():
+    """planner.model: multibody on the G1: the whole-body ZMP meets the reference within
+    planner.mb_tol in single support and |M_z| <= T_fcri by the whole-body model."""
+    from antislip import plan
+
+    cfg = load_config(
+        EXAMPLES / "g1.yaml", {"gait.steps": 2, "planner.model": "multibody", "gait.cycle": 0.5}
+    )
+    p = plan(cfg, case=1)
+    assert max(p.summary["zmp_model_err_max_m"]) <= cfg.planner.mb_tol
+    assert p.summary["mz_ratio_max"] <= 1.0
+
+
+@pytest.mark.slow
+def test_the_readme_multibody_minimum_cycle_of_the_g1():
+    """docs/results/limits_g1_multibody.json: the G1's multibody slip-free minimum plans, and
+    one sample less of single support does not."""
+    from antislip import InfeasibleGait, plan
+
+    stored = json.loads(
+        (EXAMPLES.parent / "docs" / "results" / "limits_g1_multibody.json").read_text()
+    )
+    cfg = load_config(EXAMPLES / "g1.yaml", {"planner.model": "multibody"})
+    r, dt = cfg.gait.double_support_ratio, cfg.planner.dt
+    p = plan(cfg.with_overrides({"gait.cycle": stored["step_cycle_min_s"]}), case=1)
+    assert p.summary["mz_ratio_max"] <= 1.0
+    with pytest.raises(InfeasibleGait, match="yaw friction"):
+        plan(cfg.with_overrides({"gait.cycle": stored["step_cycle_min_s"] - dt / (1 - r)}), case=1)

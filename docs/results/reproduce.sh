@@ -60,6 +60,8 @@ antislip robot --json --config examples/romeo.yaml > "$R/robot_romeo.json"
 antislip robot --json --config examples/g1.yaml > "$R/robot_g1.json"
 for robot in romeo g1; do
   antislip limits --json --config "examples/$robot.yaml" > "$R/limits_$robot.json"
+  antislip limits --json --config "examples/$robot.yaml" --set planner.model=multibody \
+    > "$R/limits_${robot}_multibody.json"
   antislip fastest --config "examples/$robot.yaml" --out "$R/fastest_$robot" --quiet
 done
 # the paper's 1/6 leg-mass claim

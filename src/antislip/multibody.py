@@ -79,6 +79,16 @@ class LinkMotion:
 
 
 def link_motion(cfg: Config, pelvis: np.ndarray, q: np.ndarray) -> list[LinkMotion]:
+    """The links' mass centres and orientations along the motion: the Table 1 robot's seven
+    links, or a described robot's bodies (:func:`antislip.robot_model.link_motions`)."""
+    if cfg.robot.description is not None:
+        from .robot_model import link_motions
+
+        return link_motions(cfg.robot, pelvis, q)
+    return _table1_link_motion(cfg, pelvis, q)
+
+
+def _table1_link_motion(cfg: Config, pelvis: np.ndarray, q: np.ndarray) -> list[LinkMotion]:
     """Place every link from the pelvis trajectory (upright trunk) and the joint angles.
 
     Args:
@@ -127,9 +137,12 @@ def _spin_rate(m: LinkMotion, dt: float) -> np.ndarray:
     wd = np.zeros_like(w)
     wd[1:-1] = (w[2:] - w[:-2]) / (2.0 * dt)
 
-    # I_world v = R diag(I) Rᵀ v
+    # I_world v = R I Rᵀ v (I principal (3,) or a full (3, 3) matrix in the link frame)
+    inertia = np.asarray(m.link.inertia)
+
     def iw(v: np.ndarray) -> np.ndarray:
-        local = np.einsum("nji,nj->ni", m.R, v) * m.link.inertia
+        local = np.einsum("nji,nj->ni", m.R, v)
+        local = local @ inertia.T if inertia.ndim == 2 else local * inertia
         return np.einsum("nij,nj->ni", m.R, local)
 
     return iw(wd) + np.cross(w, iw(w))

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import Config, check_walk_size, config_to_dict, require_parametric
+from .config import Config, check_walk_size, config_to_dict
 from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Timeline, build_timeline
 from .friction import t_fcri as t_fcri_fn
@@ -551,8 +551,6 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
             M_z^pend leaves no admissible swing acceleration.
         UnreachablePose: an ankle leaves the leg's reach.
     """
-    if config.planner.model == "multibody":
-        require_parametric(config, "planning with planner.model: multibody")
     cfg = config_for_case(config, case)
     search: dict[str, Any] | None = None
     if cfg.gait.cycle == "min":  # resolved by the one search, and recorded as such

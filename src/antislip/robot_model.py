@@ -45,6 +45,7 @@ from .errors import ConfigError
 
 __all__ = [
     "LegIK",
+    "link_motions",
     "leg_ik_of",
     "RobotDescription",
     "RobotParameters",
@@ -733,3 +734,38 @@ class LegIK:
 def leg_ik_of(robot) -> LegIK:
     """The :class:`LegIK` of a config's described ``robot`` (cached per setting)."""
     return LegIK(robot)
+
+
+def link_motions(robot, base: np.ndarray, q: np.ndarray) -> list:
+    """Every body of a described robot along a planned motion, for
+    :func:`antislip.multibody.whole_body`: mass centre (N, 3) and orientation (N, 3, 3) per
+    body of the model reduced to the base and the legs (the locked joints' bodies, arms and
+    head included, merged into their parents at ``robot.posture``: exact, since they do not
+    move). ``base``: (N, 3) base positions; ``q``: (N, 12) leg joints, left then right."""
+    import pinocchio as pin
+
+    from .multibody import Link, LinkMotion
+
+    ik = leg_ik_of(robot)
+    m, d = ik.model, ik.data
+    bodies = [j for j in range(1, m.njoints) if m.inertias[j].mass > 0]
+    n = len(base)
+    c = np.empty((len(bodies), n, 3))
+    R = np.empty((len(bodies), n, 3, 3))
+    qq = ik.q_walk.copy()
+    cols = ik.idx_q["left"] + ik.idx_q["right"]
+    levers = [np.asarray(m.inertias[j].lever) for j in bodies]
+    for k in range(n):
+        qq[:3] = base[k]
+        qq[cols] = q[k]
+        pin.forwardKinematics(m, d, qq)
+        for i, j in enumerate(bodies):
+            M = d.oMi[j]
+            R[i, k] = M.rotation
+            c[i, k] = M.translation + M.rotation @ levers[i]
+    out = []
+    for i, j in enumerate(bodies):
+        inertia = m.inertias[j]
+        link = Link(m.names[j], float(inertia.mass), levers[i], np.asarray(inertia.inertia))
+        out.append(LinkMotion(link, c[i], R[i]))
+    return out
