@@ -139,6 +139,12 @@ def test_robot_command_prints_json_with_the_total(capsys):
     assert main(["robot", "--json", "--config", str(EXAMPLES / "g1.yaml")]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["total_mass_kg"] == pytest.approx(_params("g1").total_mass_kg)
+    assert d["sole_source"].startswith("collision geometry")
+    assert d["source"].startswith("package://")  # as configured: portable
+    square = "[[0.1,0.05],[-0.1,0.05],[-0.1,-0.05],[0.1,-0.05]]"
+    argv = ["robot", "--json", "--config", str(EXAMPLES / "g1.yaml")]
+    assert main([*argv, "--set", f"robot.sole.polygon={square}"]) == 0
+    assert json.loads(capsys.readouterr().out)["sole_source"] == "config"  # the config wins
     assert main(["robot", "--json"]) == 0  # the Table 1 robot
     assert json.loads(capsys.readouterr().out)["total_mass_kg"] == pytest.approx(70.0)
 

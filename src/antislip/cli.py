@@ -124,9 +124,15 @@ def cmd_robot(args: argparse.Namespace) -> int:
     if cfg.robot.description is None:
         d = _table1_parameters(cfg)
     else:
+        from dataclasses import replace
+
+        from .config import SoleConfig
         from .robot_model import robot_parameters
 
-        d = robot_parameters(cfg.robot).as_dict()
+        derived = robot_parameters(replace(cfg.robot, sole=SoleConfig()))  # the sole as found
+        given = cfg.robot.sole.polygon != derived.sole_polygon_m
+        d = (robot_parameters(cfg.robot) if given else derived).as_dict()
+        d["source"] = cfg.robot.description  # as configured (package:// stays portable)
     # the sole's friction limit at rest in single support (Eqs. 10-12, ground.mu_design)
     rbar = mean_radius_polygon(np.asarray(d["sole_polygon_m"], dtype=float))
     m_pend = d["trunk_mass_kg"] + 2 * d["thigh_mass_kg"]

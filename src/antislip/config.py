@@ -1115,7 +1115,9 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
             data = loaded
     user_keys = {**_dotted(data), **(overrides or {})}
     cfg = _build(Config, data, "")
-    if path is not None and cfg.robot.description is not None:  # relative to the config file
+    desc_value = cfg.robot.description
+    if path is not None and desc_value is not None and not desc_value.startswith("package://"):
+        # a file path is relative to the config file; package:// stays portable
         from .robot_model import resolve_path
 
         desc = str(resolve_path(cfg.robot.description, Path(path).resolve().parent))

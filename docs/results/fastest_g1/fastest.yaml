@@ -1,6 +1,6 @@
 schema_version: 1
 robot:
-  description: /root/.pyenv/versions/3.11.7/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf
+  description: package://example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf
   feet:
     left: left_ankle_roll_link
     right: right_ankle_roll_link

@@ -1,6 +1,6 @@
 schema_version: 1
 robot:
-  description: /root/.pyenv/versions/3.11.7/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/romeo_description/urdf/romeo_small.urdf
+  description: package://example-robot-data/robots/romeo_description/urdf/romeo_small.urdf
   feet:
     left: l_sole
     right: r_sole
