@@ -310,7 +310,6 @@ class RobotParameters:
     position_limit_rad: dict[str, tuple[tuple[float, float], ...]]
     stance_reach_fraction: float
     base_from_pendulum_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    ankle_y_m: dict[str, float] = field(default_factory=dict)
     q_walking: tuple[float, ...] = field(default=(), repr=False)
 
     def as_dict(self) -> dict[str, Any]:
@@ -480,7 +479,7 @@ def derive(
     ankle_height = float(np.mean(ankle_h))
 
     # the walking posture: knees bent so that hip-ankle = fraction x reach, feet flat
-    q = _walking_posture(model, q0, desc, jids, knee, hip_pitch, ankle_pitch, stance_reach_fraction)
+    q = _walking_posture(model, q0, knee, hip_pitch, ankle_pitch, stance_reach_fraction)
     pin.forwardKinematics(model, data, q)
     lowest = min(float(p(ankle[s])[2]) for s in SIDES) - ankle_height
     mid = 0.5 * (p(ankle_pitch["left"]) + p(ankle_pitch["right"]))
@@ -541,12 +540,11 @@ def derive(
         },
         stance_reach_fraction=stance_reach_fraction,
         base_from_pendulum_m=tuple(float(x) for x in np.asarray(q[:3]) - c_pend),
-        ankle_y_m={s: float(p(ankle[s])[1] - origin[1]) for s in SIDES},
         q_walking=tuple(float(x) for x in q),
     )
 
 
-def _walking_posture(model, q0, desc, jids, knee, hip_pitch, ankle_pitch, fraction):
+def _walking_posture(model, q0, knee, hip_pitch, ankle_pitch, fraction):
     """q with each leg's hip pitch, knee and ankle pitch set so that the hip-ankle distance is
     ``fraction`` of the reach, the ankle straight below the hip pitch joint and the foot as in
     the neutral pose (flat); the knee bends forward. Gauss-Newton on pinocchio's Jacobians."""
@@ -560,8 +558,7 @@ def _walking_posture(model, q0, desc, jids, knee, hip_pitch, ankle_pitch, fracti
         kn = np.asarray(data.oMi[knee[s]].translation)
         ap = np.asarray(data.oMi[ankle_pitch[s]].translation)
         reach = np.linalg.norm(kn - hp) + np.linalg.norm(ap - kn)
-        target = hp + np.array([0.0, ap[1] - hp[1], -fraction * reach])
-        target[1] = ap[1]
+        target = np.array([hp[0], ap[1], hp[2] - fraction * reach])  # ankle below the hip
         R_foot = data.oMi[ankle_pitch[s]].rotation.copy()
         idx = [model.joints[j].idx_q for j in (hip_pitch[s], knee[s], ankle_pitch[s])]
         idv = [model.joints[j].idx_v for j in (hip_pitch[s], knee[s], ankle_pitch[s])]
@@ -622,13 +619,15 @@ class LegIK:
     """Inverse kinematics of a described robot's legs along a trajectory.
 
     The model is reduced to the floating base and the twelve leg joints (the others locked at
-    ``robot.posture``). For each leg and sample, Newton steps on the ankle pitch joint's pose
-    error (pinocchio's ``log6`` and joint Jacobian, in the joint's frame) solve for the six leg
-    joints, warm started from the previous sample, so a smooth trajectory needs one or two
-    steps a sample. Works for any joint order: no closed form is assumed.
+    ``robot.posture``). For each leg and sample, Newton steps on the pose error of the leg's
+    last joint (the planner's ankle point; pinocchio's ``log6`` and joint Jacobian, in the
+    joint's frame) solve for the six leg joints, warm started from the previous sample, so a
+    smooth trajectory needs one or two steps a sample. Works for any joint order: no closed form
+    is assumed. It loops over the samples in Python (about 0.07 ms a sample for both legs): the
+    one planner stage that is not vectorised yet.
 
     Targets: the base (root joint) position with the walking posture's orientation, and each
-    ankle pitch joint at a position with the walking posture's orientation (feet flat).
+    leg's last joint at a position with the walking posture's orientation (feet flat).
     """
 
     TOL = 1e-10  # pose error norm at which a sample is solved (m and rad)
@@ -661,15 +660,11 @@ class LegIK:
         self.idx_v = {s: [m.joints[j].idx_v for j in self.joints[s]] for s in SIDES}
         ankle = {s: m.getJointId(desc.legs[s][5]) for s in SIDES}  # the last leg joint
         self.ankle = ankle
-        pin.forwardKinematics(m, self.data, self._q_from_walk())
+        pin.forwardKinematics(m, self.data, self.q_walk.copy())
         self.R_ankle = {s: self.data.oMi[ankle[s]].rotation.copy() for s in SIDES}
-        # the ankle pitch joint's offset from the last leg joint's frame (the target frame)
         self.names = tuple(desc.legs["left"] + desc.legs["right"])
         self.lower = np.array([m.lowerPositionLimit[i] for s in SIDES for i in self.idx_q[s]])
         self.upper = np.array([m.upperPositionLimit[i] for s in SIDES for i in self.idx_q[s]])
-
-    def _q_from_walk(self) -> np.ndarray:
-        return self.q_walk.copy()
 
     def solve(self, t_s: np.ndarray, base: np.ndarray, ankles: dict[str, np.ndarray]):
         """(N, 12) leg joint angles, left leg then right, hip first.
@@ -689,10 +684,9 @@ class LegIK:
         m, d = self.model, self.data
         n = len(t_s)
         out = np.empty((n, 12))
-        q = self._q_from_walk()
         for col, s in enumerate(SIDES):
             iq, iv, aj = self.idx_q[s], self.idx_v[s], self.ankle[s]
-            q = self._q_from_walk()
+            q = self.q_walk.copy()
             for k in range(n):
                 q[:3] = base[k]
                 target = pin.SE3(self.R_ankle[s], ankles[s][k])
