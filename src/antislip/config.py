@@ -983,14 +983,14 @@ def _check_description(r: RobotConfig) -> None:
 
 
 def require_parametric(cfg: Config, what: str) -> None:
-    """Refuse, in one line, to plan or simulate a described robot: so far only
-    ``antislip robot`` reads a description (its planning and simulation come next)."""
+    """Refuse, in one line, to simulate a described robot: the planner reads descriptions, the
+    MuJoCo model (``sim/model.py``) does not yet."""
     if cfg.robot.description is not None:
         raise ConfigError(
             "robot.description",
             cfg.robot.description,
-            f"{what} a robot from its description is not supported yet; `antislip robot` "
-            "prints its derived parameters (the planner and simulator use the Table 1 robot)",
+            f"{what} a robot from its description is not supported yet (limits, plan and "
+            "fastest are; the simulator builds only the Table 1 robot)",
         )
 
 
