@@ -9,3 +9,6 @@ robot:
 gait:
   step_length: 0.25
   step_width: 0.13       # about the hip width
+sim:                     # servos these actuators can follow: the default 4e4 N*m/rad stays linear
+  kp: 5000.0             # only within ~1 mrad under the URDF's torque limits and chatters at them
+  kv: 62.5

@@ -16,3 +16,6 @@ fastest:                 # Romeo's legs are short (0.61 m reach) and its ankles 
   step_length_min: 0.08
   step_length_max: 0.25
   step_height_max: 0.04
+sim:                     # servos these actuators can follow: the default 4e4 N*m/rad stays linear
+  kp: 5000.0             # only within ~1 mrad under the URDF's torque limits and chatters at them
+  kv: 62.5

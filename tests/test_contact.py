@@ -291,3 +291,29 @@ def test_naive_rigid_box_fails_yaw_criterion():
     assert abs(ratio - 1.0) > YAW_TOL
     assert ratio > NAIVE_BOX_YAW_MIN
     assert ratio == pytest.approx(NAIVE_BOX_YAW_EXPECTED, rel=0.03)
+
+
+def test_polygon_pad_layout_of_a_rectangle_is_the_simpson_grid():
+    poly = contact.covered_polygon(SOLE_LENGTH, SOLE_WIDTH)
+    xy, w = contact.polygon_pad_layout(poly)
+    xy0, w0 = contact.pad_layout(SOLE_LENGTH, SOLE_WIDTH)
+    np.testing.assert_allclose(xy, xy0, atol=1e-15)
+    np.testing.assert_array_equal(w, w0)
+
+
+def test_polygon_pad_layout_keeps_pads_on_the_sole_and_reaches_its_extremes():
+    """G1's trapezoid sole (narrower at the heel): every pad on the polygon, the grid's outer
+    pads on its edges, weights unchanged. The pads' weighted mean radius about the ankle is
+    3.3 % below the polygon's own (the r̄ of the planner's T_fcri): moving the heel's corner
+    pads inwards costs that much yaw friction in simulation, on the unsafe side."""
+    from antislip.friction import mean_radius_polygon
+    from antislip.sim.metrics import polygon_margin
+
+    poly = np.array([[0.12, 0.03], [-0.05, 0.025], [-0.05, -0.025], [0.12, -0.03]])
+    xy, w = contact.polygon_pad_layout(poly)
+    margin = polygon_margin(xy, poly)
+    assert np.all(margin >= -1e-9)
+    assert np.isclose(margin, 0.0, atol=1e-9).sum() == 16  # the 5 x 5 grid's border
+    assert w.sum() == pytest.approx(1.0)
+    rbar_pads = float(np.sum(w * np.hypot(xy[:, 0], xy[:, 1])))
+    assert rbar_pads / mean_radius_polygon(poly) == pytest.approx(0.967, abs=0.002)

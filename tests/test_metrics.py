@@ -10,11 +10,14 @@ from hypothesis import strategies as st
 
 import antislip
 from antislip.footsteps import DOUBLE, LEFT, RIGHT
+from antislip.sim.contact import covered_polygon
 from antislip.sim.metrics import (
     Recording,
     combine_cop,
     compute_metrics,
     loaded_intervals,
+    mirrored,
+    polygon_margin,
     rect_margin,
     yaw_slip,
 )
@@ -302,7 +305,7 @@ def _metrics(plan, rec, *, fell=False, unstable=False):
     return compute_metrics(
         rec,
         plan,
-        sole_half=SOLE_HALF,
+        sole_polygon=covered_polygon(2 * SOLE_HALF[0], 2 * SOLE_HALF[1]),
         rbar_m=RBAR_M,
         joint_names=plan.joint_names,
         torque_limit_nm=np.array(act.per_joint("torque_limit_nm")),
@@ -396,3 +399,25 @@ def test_metrics_module_does_not_import_mujoco():
     code = "import sys, antislip.sim.metrics; sys.exit('mujoco' in sys.modules)"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.floats(-0.5, 0.5),
+    st.floats(-0.5, 0.5),
+    st.floats(0.01, 0.3),
+    st.floats(0.01, 0.3),
+)
+def test_polygon_margin_of_a_rectangle_is_rect_margin(x, y, hx, hy):
+    """The polygon margin the simulator uses for any sole equals the rectangle's closed form."""
+    poly = covered_polygon(2 * hx, 2 * hy)
+    pts = np.array([[x, y]])
+    assert polygon_margin(pts, poly)[0] == pytest.approx(rect_margin(pts, hx, hy)[0], abs=1e-12)
+
+
+def test_polygon_margin_of_a_triangle():
+    tri = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])  # counter-clockwise
+    pts = np.array([[0.2, 0.2], [0.5, -0.5], [1.0, 1.0], [0.0, 0.0]])
+    expected = [0.2, -0.5, -np.sqrt(2) / 2, 0.0]
+    np.testing.assert_allclose(polygon_margin(pts, tri), expected, atol=1e-12)
+    np.testing.assert_allclose(mirrored(tri), [[0.0, -1.0], [1.0, 0.0], [0.0, 0.0]])

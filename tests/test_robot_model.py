@@ -189,21 +189,6 @@ def test_descriptions_that_cannot_serve_are_one_line_exit_2(sets, needle, tmp_pa
     assert err.count("\n") == 1 and needle in err, err
 
 
-@pytest.mark.parametrize(
-    "argv",
-    [["simulate", "--quiet"], ["cases", "--quiet", "--control", "stabilized"]],
-    ids=["simulate", "cases"],
-)
-def test_what_is_not_built_yet_is_refused_by_name(argv, tmp_path, capsys):
-    """The simulator does not read descriptions yet: one line, exit 2, rather than the Table 1
-    robot in the described robot's place."""
-    out = tmp_path / "out"
-    rc = main([argv[0], "--out", str(out), "--config", str(EXAMPLES / "g1.yaml"), *argv[1:]])
-    err = capsys.readouterr().err
-    assert rc == 2 and "robot.description" in err and "not supported yet" in err, err
-    assert not out.exists() or not any(out.iterdir())
-
-
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_leg_ik_round_trip_for_each_joint_order(name):
     """FK of the IK's answer meets the target to 1e-6 m and 1e-6 rad along a trajectory that

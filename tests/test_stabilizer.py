@@ -14,6 +14,7 @@ import pytest
 
 from antislip import load_config, plan
 from antislip.sim import simulate
+from antislip.sim.contact import covered_polygon
 
 # ----------------------------------------------------------------- named bounds (issue 8)
 TOTAL_SLIP_MAX_DEG = 0.2  # 50 strides, Case 1, μ_s 0.75
@@ -117,7 +118,9 @@ def test_late_foot_keeps_descending_until_it_touches(short_plan):
     ref = joint_reference(
         p, build_model(cfg), feedforward_mode="none", compensate_pads=False, kp=4e4, kv=800
     )
-    st = Stabilizer(p, ref, _StubEstimator(p, contact), cfg, p.t.size, (0.125, 0.075))
+    st = Stabilizer(
+        p, ref, _StubEstimator(p, contact), cfg, p.t.size, covered_polygon(0.25, 0.15)
+    )
     for k in range(td + 200):
         st.command(k, None)
     dz = st.log()["foot_dz"][:, 1]

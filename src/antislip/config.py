@@ -982,18 +982,6 @@ def _check_description(r: RobotConfig) -> None:
     robot_parameters(r)
 
 
-def require_parametric(cfg: Config, what: str) -> None:
-    """Refuse, in one line, to simulate a described robot: the planner reads descriptions, the
-    MuJoCo model (``sim/model.py``) does not yet."""
-    if cfg.robot.description is not None:
-        raise ConfigError(
-            "robot.description",
-            cfg.robot.description,
-            f"{what} a robot from its description is not supported yet (limits, plan and "
-            "fastest are; the simulator builds only the Table 1 robot)",
-        )
-
-
 def _check_consistency(cfg: Config) -> None:
     g, r = cfg.robot.geometry, cfg.robot
     reach = g.thigh_length + g.shank_length

@@ -66,6 +66,9 @@ __all__ = [
     "configure_contact_options",
     "covered_half_lengths",
     "covered_polygon",
+    "hull_ccw",
+    "polygon_pad_layout",
+    "sole_pad_layout",
     "mean_sole_radius",
     "pad_geom_ids",
     "pad_layout",
@@ -192,6 +195,53 @@ def covered_polygon(sole_length: float, sole_width: float, nx: int = 5, ny: int 
     return np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
 
 
+def polygon_pad_layout(
+    polygon: np.ndarray, nx: int = 5, ny: int = 5
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pad positions and weights on a convex sole polygon (foot frame, m, counter-clockwise).
+
+    The :func:`pad_layout` grid of the polygon's bounding box (Simpson weights), with every
+    node outside the polygon moved to its nearest point on the polygon's boundary, weight kept:
+    the pads still reach the sole's extremes, and a polygon that fills its box (a rectangle)
+    gives exactly :func:`pad_layout`. Moving a node changes ``sum_i w_i |p_i|`` a little against
+    the polygon's own mean radius; :func:`antislip.friction.mean_radius_polygon` states that of
+    the polygon (``antislip robot`` prints both).
+    """
+    poly = np.asarray(polygon, dtype=float)
+    lo, hi = poly.min(axis=0), poly.max(axis=0)
+    xy, w = pad_layout(float(hi[0] - lo[0]), float(hi[1] - lo[1]), nx, ny)
+    xy = xy + (lo + hi) / 2
+    return np.array([_into_polygon(p, poly) for p in xy]), w
+
+
+def _into_polygon(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """``p`` if inside the convex ccw polygon (1 µm tolerance), else its nearest boundary point."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    e = b - a
+    cross = e[:, 0] * (p[1] - a[:, 1]) - e[:, 1] * (p[0] - a[:, 0])
+    if np.all(cross >= -1e-6 * np.linalg.norm(e, axis=1)):
+        return p
+    t = np.clip(np.einsum("ij,ij->i", p - a, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+    near = a + t[:, None] * e
+    return near[int(np.argmin(np.linalg.norm(near - p, axis=1)))]
+
+
+def sole_pad_layout(sole, nx: int = 5, ny: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """The pads of a config's sole (:class:`~antislip.config.SoleConfig`, the left foot's frame):
+    :func:`polygon_pad_layout` of its polygon, or :func:`pad_layout` of its rectangle."""
+    if sole.polygon is not None:
+        return polygon_pad_layout(np.asarray(sole.polygon), nx, ny)
+    return pad_layout(sole.length, sole.width, nx, ny)
+
+
+def hull_ccw(xy: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull ``(k, 2)`` of points: the support polygon pads span."""
+    from scipy.spatial import ConvexHull
+
+    pts = np.asarray(xy, dtype=float)
+    return pts[ConvexHull(pts).vertices]
+
+
 def pad_stiffness_damping(
     weights: np.ndarray,
     foot_load_n: float,
@@ -276,6 +326,7 @@ def add_sole_pads(
     solimp: Sequence[float] = DEFAULT_PAD_SOLIMP,
     max_travel: float | None = None,
     disable_foot_collisions: bool = True,
+    layout: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> list[str]:
     """Add sprung contact pads under ``foot_body``.
 
@@ -311,6 +362,8 @@ def add_sole_pads(
             already on ``foot_body`` so that only the pads touch the floor (a
             box whose bottom is the sole plane would otherwise touch once the
             pads compress).
+        layout: ``(xy, w)`` pad positions (foot frame, about ``sole_center_xy``) and weights
+            instead of the rectangle's :func:`pad_layout` (e.g. :func:`polygon_pad_layout`).
 
     Returns:
         The pad geom names, in layout order.
@@ -321,7 +374,7 @@ def add_sole_pads(
         for g in foot_body.geoms:
             g.contype = 0
             g.conaffinity = 0
-    xy, w = pad_layout(sole_length, sole_width, nx, ny)
+    xy, w = pad_layout(sole_length, sole_width, nx, ny) if layout is None else layout
     k, c = pad_stiffness_damping(w, foot_load_n, deflection=deflection, damping_ratio=damping_ratio)
     cx, cy = float(sole_center_xy[0]), float(sole_center_xy[1])
     travel = DEFAULT_TRAVEL_FACTOR * deflection if max_travel is None else float(max_travel)

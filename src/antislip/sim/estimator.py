@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .model import SIDES, foot_body_name, trunk_body_name
+from .model import SIDES, foot_body_name, posture_qpos, trunk_body_name
 from .sensors import SensorReading
 
 __all__ = ["LegKinematics", "EstimatedState", "StateEstimator"]
@@ -54,6 +54,7 @@ class LegKinematics:
     def __init__(self, model: mujoco.MjModel, joint_names: tuple[str, ...]) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
+        self.data.qpos[:] = posture_qpos(model)
         root = model.joint("root").id
         a = int(model.jnt_qposadr[root])
         self.data.qpos[a : a + 7] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)

@@ -63,7 +63,7 @@ import numpy as np
 
 from ..footsteps import DOUBLE, LEFT, RIGHT
 from ..planner import GaitPlan
-from .model import SIDES, build_model, trunk_body_name
+from .model import SIDES, build_model, posture_qpos, trunk_body_name
 
 __all__ = [
     "InverseDynamics",
@@ -110,7 +110,7 @@ def replay_states(
     vadr = model.jnt_dofadr[jid]
     root = model.joint("root").id
     q0, v0 = int(model.jnt_qposadr[root]), int(model.jnt_dofadr[root])
-    qpos = np.tile(model.qpos0, (n, 1))  # pads at their rest position 0
+    qpos = np.tile(posture_qpos(model), (n, 1))  # pads at their rest position 0
     qpos[:, q0 : q0 + 3] = pel
     qpos[:, q0 + 3 : q0 + 7] = (1.0, 0.0, 0.0, 0.0)
     qpos[:, qadr] = q

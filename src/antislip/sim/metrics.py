@@ -58,6 +58,7 @@ __all__ = [
     "loaded_intervals",
     "yaw_slip",
     "rect_margin",
+    "polygon_margin",
     "compute_metrics",
     "yaw_of",
 ]
@@ -189,12 +190,33 @@ def rect_margin(local_xy: np.ndarray, hx: float, hy: float) -> np.ndarray:
     return np.where(inside, -np.maximum(dx, dy), -out_d)
 
 
+def polygon_margin(local_xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Signed distance (m) of points to the edge of a convex counter-clockwise polygon: > 0
+    inside (the distance to the nearest edge line), < 0 outside (minus the distance to the
+    polygon). For the rectangle [−hx, hx] x [−hy, hy] it equals :func:`rect_margin`."""
+    p = np.asarray(local_xy, dtype=float)[:, None, :]  # (n, 1, 2)
+    a = np.asarray(polygon, dtype=float)[None]  # (1, k, 2)
+    e = np.roll(a, -1, axis=1) - a
+    le = np.linalg.norm(e, axis=2)
+    d = p - a
+    line = (e[..., 0] * d[..., 1] - e[..., 1] * d[..., 0]) / le  # (n, k), > 0 inside
+    inside = np.all(line >= 0.0, axis=1)
+    t = np.clip(np.einsum("nkj,nkj->nk", d, np.broadcast_to(e, d.shape)) / le**2, 0.0, 1.0)
+    seg = np.linalg.norm(d - t[..., None] * e, axis=2).min(axis=1)
+    return np.where(inside, line.min(axis=1), -seg)
+
+
+def mirrored(polygon: np.ndarray) -> np.ndarray:
+    """The right foot's polygon from the left foot's (y → −y, still counter-clockwise)."""
+    return (np.asarray(polygon, dtype=float) * [1.0, -1.0])[::-1]
+
+
 def _margin_in_foot(
-    cop: np.ndarray, ankle: np.ndarray, R: np.ndarray, hx: float, hy: float
+    cop: np.ndarray, ankle: np.ndarray, R: np.ndarray, polygon: np.ndarray
 ) -> np.ndarray:
     rel = np.column_stack([cop - ankle[:, :2], np.zeros(len(cop))])
     local = np.einsum("nji,nj->ni", R, rel)  # Rᵀ rel
-    return rect_margin(local[:, :2], hx, hy)
+    return polygon_margin(local[:, :2], polygon)
 
 
 def combine_cop(cop: np.ndarray, fz: np.ndarray, min_fz: float = FT_MIN_FZ) -> np.ndarray:
@@ -212,7 +234,7 @@ def compute_metrics(
     rec: Recording,
     plan: GaitPlan,
     *,
-    sole_half: tuple[float, float],
+    sole_polygon: np.ndarray,
     rbar_m: float,
     joint_names: tuple[str, ...],
     torque_limit_nm: np.ndarray,
@@ -225,7 +247,8 @@ def compute_metrics(
     Args:
         rec: the ground truth.
         plan: the plan that was played.
-        sole_half: half-lengths (x, y) of the sole area the pads cover, m.
+        sole_polygon: (k, 2) the support polygon the pads cover, the left foot's ankle frame
+            (counter-clockwise), m; the right foot's is its mirror image.
         rbar_m: the sole's mean radius (Eq. 12), m.
         joint_names: the 12 joints in ``rec.q`` order.
         torque_limit_nm, velocity_limit_rad_s: (12,) actuator limits.
@@ -239,7 +262,7 @@ def compute_metrics(
     """
     n, dt = rec.n, rec.dt
     j = rec.plan_index
-    hx, hy = sole_half
+    polys = (np.asarray(sole_polygon, dtype=float), mirrored(sole_polygon))
     support = np.asarray(plan.support)[j]
     zmp_ref = np.asarray(plan.zmp_ref)[j]
 
@@ -269,7 +292,7 @@ def compute_metrics(
         m = one & loaded[:, i] & np.isfinite(rec.pad_cop[:, i, 0])
         if np.any(m):
             cop_margin[m] = _margin_in_foot(
-                rec.pad_cop[m, i], rec.ankle_pos[m, i], rec.foot_mat[m, i], hx, hy
+                rec.pad_cop[m, i], rec.ankle_pos[m, i], rec.foot_mat[m, i], polys[i]
             )
 
     # strides: each of the first gait.steps swings lifted its foot off (unloaded during the
@@ -303,7 +326,7 @@ def compute_metrics(
         m = em & (support == code)
         if np.any(m):
             margin[m] = _margin_in_foot(
-                zmp_measured[m], rec.ankle_pos[m, i], rec.foot_mat[m, i], hx, hy
+                zmp_measured[m], rec.ankle_pos[m, i], rec.foot_mat[m, i], polys[i]
             )
 
     # sole yaw moment on the planned support foot and its permissible band μ_s N r̄

@@ -48,7 +48,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..config import Config, require_parametric
+from ..config import Config
 from ..errors import ConfigError
 from ..io import atomic_write
 from ..kinematics import JOINT_NAMES, LEG_JOINTS
@@ -56,6 +56,10 @@ from . import contact
 
 __all__ = [
     "build_spec",
+    "configure_world",
+    "leg_limits",
+    "posture_qpos",
+    "posture_ctrl",
     "build_model",
     "write_mjcf",
     "SIDES",
@@ -126,6 +130,132 @@ def _add_joint(body: mujoco.MjsBody, name: str, axis: str, cfg: Config, joint: s
     j.range = list(getattr(cfg.robot.actuators.position_limit_rad, joint))
 
 
+def configure_world(spec: mujoco.MjSpec, cfg: Config, mu: float) -> None:
+    """What every simulated robot shares: the contact options of :mod:`.contact`, gravity
+    ``planner.gravity``, offscreen rendering settings and a light, and the floor (friction
+    ``mu``)."""
+    contact.configure_contact_options(spec, timestep=cfg.sim.timestep)
+    spec.option.gravity = [0.0, 0.0, -cfg.planner.gravity]
+    # Visual settings for offscreen rendering: no shadows, no reflections.
+    vis = spec.visual
+    vis.global_.offwidth = 1280
+    vis.global_.offheight = 720
+    vis.quality.shadowsize = 0
+    vis.headlight.ambient = [0.4, 0.4, 0.4]
+    vis.headlight.diffuse = [0.6, 0.6, 0.6]
+    light = spec.worldbody.add_light()
+    light.name = "top"
+    light.pos = [0.0, 0.0, 4.0]
+    light.dir = [0.0, 0.0, -1.0]
+    light.castshadow = False
+    light.mode = mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM
+    floor = contact.add_floor(spec, mu)
+    floor.rgba = [0.75, 0.78, 0.8, 1.0]
+
+
+def leg_limits(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
+    """(12,) torque (N·m) and speed (rad/s) limits of the leg joints, left leg then right, hip
+    first: ``robot.actuators``, or a described robot's ``<limit effort velocity>``."""
+    if cfg.robot.description is None:
+        a = cfg.robot.actuators
+        return (
+            np.array(a.per_joint("torque_limit_nm"), dtype=float),
+            np.array(a.per_joint("velocity_limit_rad_s"), dtype=float),
+        )
+    from ..robot_model import robot_parameters
+
+    p = robot_parameters(cfg.robot)
+    return (
+        np.array(p.torque_limit_nm["left"] + p.torque_limit_nm["right"], dtype=float),
+        np.array(p.velocity_limit_rad_s["left"] + p.velocity_limit_rad_s["right"], dtype=float),
+    )
+
+
+def add_servo(spec: mujoco.MjSpec, joint: str, kp: float, kv: float, tau_max: float) -> None:
+    """The servo ``{joint}_servo`` of the module docstring (force limit ``tau_max``)."""
+    a = spec.add_actuator()
+    a.name = f"{joint}_servo"
+    a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    a.forcerange = [-float(tau_max), float(tau_max)]
+    a.target = joint
+    a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+    gp = np.zeros(len(a.gainprm))
+    gp[0] = kp
+    bp = np.zeros(len(a.biasprm))
+    bp[1], bp[2] = -kp, -kv
+    a.gainprm = gp.tolist()
+    a.biasprm = bp.tolist()
+
+
+def add_trunk_sensors(spec: mujoco.MjSpec, trunk: mujoco.MjsBody) -> None:
+    """The chest IMU (site ``imu`` ``IMU_HEIGHT`` above the trunk frame's origin: orientation,
+    gyro, accelerometer) and the ground-truth read-outs ``trunk_pos``, ``trunk_linvel``."""
+    imu = trunk.add_site()
+    imu.name = "imu"
+    imu.pos = [0.0, 0.0, IMU_HEIGHT]
+    imu.size = [0.01, 0.0, 0.0]
+    for kind, stype in (
+        ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT),
+        ("gyro", mujoco.mjtSensor.mjSENS_GYRO),
+        ("acc", mujoco.mjtSensor.mjSENS_ACCELEROMETER),
+    ):
+        _add_sensor(spec, sensor_name(kind), stype, mujoco.mjtObj.mjOBJ_SITE, "imu")
+    # Ground-truth read-outs for the recorder and sim.state = ground_truth (one sensordata copy
+    # per step); no controller reads them otherwise.
+    for name, stype in (
+        ("trunk_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
+        ("trunk_linvel", mujoco.mjtSensor.mjSENS_FRAMELINVEL),
+    ):
+        _add_sensor(spec, name, stype, mujoco.mjtObj.mjOBJ_XBODY, trunk.name)
+
+
+def add_foot_sensors(spec: mujoco.MjSpec, foot: mujoco.MjsBody, side: str, quat=None) -> None:
+    """The ankle site ``{side}_ankle`` (at the foot frame's origin, turned by ``quat`` wxyz)
+    with its 6-axis F/T sensor and pose read-outs, and the foot subtree's mass centre."""
+    site = foot.add_site()
+    site.name = f"{side}_ankle"
+    site.size = [0.015, 0.0, 0.0]
+    if quat is not None:
+        site.quat = [float(v) for v in quat]
+    for kind, stype in (
+        ("force", mujoco.mjtSensor.mjSENS_FORCE),
+        ("torque", mujoco.mjtSensor.mjSENS_TORQUE),
+        ("pos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
+        ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT),
+    ):
+        _add_sensor(spec, sensor_name(kind, side), stype, mujoco.mjtObj.mjOBJ_SITE, site.name)
+    _add_sensor(
+        spec,
+        f"{side}_foot_com",
+        mujoco.mjtSensor.mjSENS_SUBTREECOM,
+        mujoco.mjtObj.mjOBJ_BODY,
+        foot.name,
+    )
+
+
+def add_joint_sensors(spec: mujoco.MjSpec, joints) -> None:
+    """``{joint}_q``: the encoder of each joint."""
+    for name in joints:
+        _add_sensor(
+            spec, f"{name}_q", mujoco.mjtSensor.mjSENS_JOINTPOS, mujoco.mjtObj.mjOBJ_JOINT, name
+        )
+
+
+def posture_qpos(model: mujoco.MjModel) -> np.ndarray:
+    """The configuration of the joints the plan does not move: the keyframe ``posture`` (a
+    described robot's ``robot.posture``), else ``qpos0``."""
+    k = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "posture")
+    return model.key_qpos[k].copy() if k >= 0 else model.qpos0.copy()
+
+
+def posture_ctrl(model: mujoco.MjModel) -> np.ndarray:
+    """The servo targets that hold :func:`posture_qpos` (zeros without the keyframe)."""
+    k = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "posture")
+    return model.key_ctrl[k].copy() if k >= 0 else np.zeros(model.nu)
+
+
 def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
     """The robot and floor as an editable :class:`mujoco.MjSpec`.
 
@@ -141,7 +271,10 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
     Raises:
         ConfigError: a polygonal sole (the pads cover rectangles only) or ``mu`` < 0.
     """
-    require_parametric(cfg, "simulating")
+    if cfg.robot.description is not None:
+        from .described import build_described_spec
+
+        return build_described_spec(cfg, mu=mu)
     r, geo, seg, sim = cfg.robot, cfg.robot.geometry, cfg.robot.segments, cfg.sim
     mu = cfg.ground.mu_static if mu is None else float(mu)
     if not mu >= 0.0:
@@ -154,25 +287,7 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
     spec.modelname = "antislip_humanoid"
     spec.compiler.degree = False  # <compiler angle="radian"/>
     spec.compiler.autolimits = True
-    contact.configure_contact_options(spec, timestep=sim.timestep)
-    spec.option.gravity = [0.0, 0.0, -cfg.planner.gravity]
-
-    # Visual settings for offscreen rendering: no shadows, no reflections.
-    vis = spec.visual
-    vis.global_.offwidth = 1280
-    vis.global_.offheight = 720
-    vis.quality.shadowsize = 0
-    vis.headlight.ambient = [0.4, 0.4, 0.4]
-    vis.headlight.diffuse = [0.6, 0.6, 0.6]
-    light = spec.worldbody.add_light()
-    light.name = "top"
-    light.pos = [0.0, 0.0, 4.0]
-    light.dir = [0.0, 0.0, -1.0]
-    light.castshadow = False
-    light.mode = mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM
-
-    floor = contact.add_floor(spec, mu)
-    floor.rgba = [0.75, 0.78, 0.8, 1.0]
+    configure_world(spec, cfg, mu)
 
     # ---------------------------------------------------------------- trunk
     trunk = spec.worldbody.add_body()
@@ -193,28 +308,7 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
     g.fromto = [0.0, geo.hip_width / 2, 0.0, 0.0, -geo.hip_width / 2, 0.0]
     g.size = [0.05, 0.0, 0.0]
     _visual(g, (0.55, 0.6, 0.7, _VIS_ALPHA))
-    imu = trunk.add_site()
-    imu.name = "imu"
-    imu.pos = [0.0, 0.0, IMU_HEIGHT]
-    imu.size = [0.01, 0.0, 0.0]
-    for kind, stype in (
-        ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT),
-        ("gyro", mujoco.mjtSensor.mjSENS_GYRO),
-        ("acc", mujoco.mjtSensor.mjSENS_ACCELEROMETER),
-    ):
-        _add_sensor(spec, sensor_name(kind), stype, mujoco.mjtObj.mjOBJ_SITE, "imu")
-    # Ground-truth read-outs for the recorder and sim.state = ground_truth (one sensordata copy
-    # per step); no controller reads them otherwise.
-    _add_sensor(
-        spec, "trunk_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, mujoco.mjtObj.mjOBJ_XBODY, trunk.name
-    )
-    _add_sensor(
-        spec,
-        "trunk_linvel",
-        mujoco.mjtSensor.mjSENS_FRAMELINVEL,
-        mujoco.mjtObj.mjOBJ_XBODY,
-        trunk.name,
-    )
+    add_trunk_sensors(spec, trunk)
 
     # ---------------------------------------------------------------- legs
     m_foot = r.mass.shank_foot * seg.foot_mass_fraction
@@ -268,23 +362,7 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
         g.size = [r.sole.length / 2, r.sole.width / 2, _SOLE_THICKNESS / 2]
         g.pos = [0.0, 0.0, -geo.ankle_height + _SOLE_THICKNESS / 2 + contact.DEFAULT_PAD_RADIUS]
         _visual(g, (0.3, 0.3, 0.35, _VIS_ALPHA))
-        site = foot.add_site()
-        site.name = f"{side}_ankle"
-        site.size = [0.015, 0.0, 0.0]
-        for kind, stype in (
-            ("force", mujoco.mjtSensor.mjSENS_FORCE),
-            ("torque", mujoco.mjtSensor.mjSENS_TORQUE),
-            ("pos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
-            ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT),
-        ):
-            _add_sensor(spec, sensor_name(kind, side), stype, mujoco.mjtObj.mjOBJ_SITE, site.name)
-        _add_sensor(
-            spec,
-            f"{side}_foot_com",
-            mujoco.mjtSensor.mjSENS_SUBTREECOM,
-            mujoco.mjtObj.mjOBJ_BODY,
-            foot.name,
-        )
+        add_foot_sensors(spec, foot, side)
         contact.add_sole_pads(
             spec,
             foot,
@@ -299,26 +377,10 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
         )
 
     # ---------------------------------------------------------------- servos
-    for name in JOINT_NAMES:
-        _add_sensor(
-            spec, f"{name}_q", mujoco.mjtSensor.mjSENS_JOINTPOS, mujoco.mjtObj.mjOBJ_JOINT, name
-        )
-    tau_max = cfg.robot.actuators.per_joint("torque_limit_nm")
+    add_joint_sensors(spec, JOINT_NAMES)
+    tau_max, _ = leg_limits(cfg)
     for name, t_max in zip(JOINT_NAMES, tau_max, strict=True):
-        a = spec.add_actuator()
-        a.name = f"{name}_servo"
-        a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        a.forcerange = [-float(t_max), float(t_max)]
-        a.target = name
-        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-        a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        gp = np.zeros(len(a.gainprm))
-        gp[0] = sim.kp
-        bp = np.zeros(len(a.biasprm))
-        bp[1], bp[2] = -sim.kp, -sim.kv
-        a.gainprm = gp.tolist()
-        a.biasprm = bp.tolist()
+        add_servo(spec, name, sim.kp, sim.kv, t_max)
     return spec
 
 

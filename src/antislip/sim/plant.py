@@ -53,7 +53,15 @@ from ..config import Config
 from . import contact
 from .inverse import pad_stiffness_per_foot
 from .metrics import FT_MIN_FZ, Recording
-from .model import SIDES, foot_body_name, sensor_name, trunk_body_name
+from .model import (
+    SIDES,
+    foot_body_name,
+    leg_limits,
+    posture_ctrl,
+    posture_qpos,
+    sensor_name,
+    trunk_body_name,
+)
 from .sensors import SensorLayout
 
 __all__ = ["Plant", "quat_to_mat", "SATURATION_BACKSTOP"]
@@ -281,10 +289,8 @@ class Plant:
         jids = [m.joint(nm).id for nm in joint_names]
         self.qadr = m.jnt_qposadr[jids]
         self.dof = m.jnt_dofadr[jids]
-        acts = cfg.robot.actuators
-        self.tau_max = np.array(acts.per_joint("torque_limit_nm"), dtype=float)
-        self.v_max = np.array(acts.per_joint("velocity_limit_rad_s"), dtype=float)
-        self._ctrl = np.zeros(m.nu)
+        self.tau_max, self.v_max = leg_limits(cfg)
+        self._ctrl = posture_ctrl(m)  # the servos of joints the plan does not move hold this
         self.kp = m.actuator_gainprm[self.act_ids, 0].copy()
         self.kv = -m.actuator_biasprm[self.act_ids, 2].copy()
         # MuJoCo's own clamp (forcerange) only as a backstop: a clamped actuator loses its
@@ -328,6 +334,7 @@ class Plant:
         m, d = self.model, self.data
         self._ctrl[self.act_ids] = ctrl0
         d.ctrl[:] = self._ctrl
+        d.qpos[:] = posture_qpos(m)
         slides = np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_SLIDE)
         defl = 0.5 * self.weight_n / pad_stiffness_per_foot(m)
         d.qpos[:3] = np.asarray(pelvis0) - np.array([0.0, 0.0, defl - lift0])

@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from ..friction import mean_radius_rectangle
 from ..io import write_json, write_npz
+from ..limits import sole_mean_radius
 from ..planner import GaitPlan
 from ..provenance import provenance
 from . import contact
@@ -235,7 +235,7 @@ def simulate(
     names = tuple(plan.joint_names)
     n_plan = plan.t.size
     sole = cfg.robot.sole
-    sole_half = contact.covered_half_lengths(sole.length, sole.width, sim.pads_nx, sim.pads_ny)
+    sole_polygon = contact.hull_ccw(contact.sole_pad_layout(sole, sim.pads_nx, sim.pads_ny)[0])
     stabilized = sim.control == "stabilized"
     if stabilized:
         st = sim.stabilizer
@@ -251,7 +251,7 @@ def simulate(
             position_time=sim.estimator.position_time,
             contact_force_n=st.contact_force_n,
         )
-        ctrl = Stabilizer(plan, ref, est, cfg, n_max, sole_half)
+        ctrl = Stabilizer(plan, ref, est, cfg, n_max, sole_polygon)
     else:
         n_max = n_plan
         ctrl = OpenLoopPlayback(ref)
@@ -284,8 +284,8 @@ def simulate(
     metrics, series = compute_metrics(
         rec,
         plan,
-        sole_half=sole_half,
-        rbar_m=mean_radius_rectangle(sole.length, sole.width),
+        sole_polygon=sole_polygon,
+        rbar_m=sole_mean_radius(sole),
         joint_names=names,
         torque_limit_nm=plant.tau_max,
         velocity_limit_rad_s=plant.v_max,

@@ -98,6 +98,12 @@ def _clamp(v: float, lo: float, hi: float) -> float:
     return lo if v < lo else hi if v > hi else v
 
 
+def _shrunk(lo: float, hi: float, margin: float) -> tuple[float, float]:
+    """[lo, hi] shrunk by ``margin`` at both ends (to its midpoint at most)."""
+    mid = 0.5 * (lo + hi)
+    return min(lo + margin, mid), max(hi - margin, mid)
+
+
 class Stabilizer:
     """The stabilizer of the module docstring.
 
@@ -107,7 +113,9 @@ class Stabilizer:
         estimator: the floating-base estimator (sensors only).
         cfg: the configuration (``sim.stabilizer``, the robot).
         n_max: control steps to log at most.
-        sole_half: half-lengths (x, y) of the sole's contact area, m.
+        sole_polygon: (k, 2) the sole's contact area in the left ankle's frame, m (the
+            right foot's is its mirror image); the desired CoP stays in its bounding box
+            shrunk by ``sim.stabilizer.zmp_margin``.
     """
 
     name = "stabilized"
@@ -119,7 +127,7 @@ class Stabilizer:
         estimator: StateEstimator,
         cfg: Config,
         n_max: int,
-        sole_half: tuple[float, float],
+        sole_polygon: np.ndarray,
     ) -> None:
         st = cfg.sim.stabilizer
         r = cfg.robot
@@ -128,8 +136,14 @@ class Stabilizer:
         self.omega = math.sqrt(cfg.planner.gravity / r.com_height)
         self.m_ratio = r.m_pend / r.m_total
         self.gain_xi = 1.0 + st.dcm_gain / self.omega
-        self.hx = max(sole_half[0] - st.zmp_margin, 0.0)
-        self.hy = max(sole_half[1] - st.zmp_margin, 0.0)
+        poly = np.asarray(sole_polygon, dtype=float)
+        (x0, y0), (x1, y1) = poly.min(axis=0), poly.max(axis=0)
+        xm, ym = _shrunk(x0, x1, st.zmp_margin), _shrunk(y0, y1, st.zmp_margin)
+        # per foot (x_lo, x_hi, y_lo, y_hi) of the desired CoP about its ankle; both feet: the
+        # box both allow about the point between the ankles
+        self.box = ((*xm, *ym), (*xm, -ym[1], -ym[0]))
+        self.box2 = (*xm, max(ym[0], -ym[1]), min(ym[1], -ym[0]))
+        self.o_com = (np.asarray(plan.com[0]) - np.asarray(plan.pelvis[0])).copy()
         self.a_cop = st.cop_admittance
         self.leak_foot = dt / st.foot_leak_time
         self.k_force = st.force_admittance
@@ -141,7 +155,6 @@ class Stabilizer:
         self.wait_max = int(round(st.liftoff_wait_max / dt))
         self.depth_max = st.landing_depth_max
         self.step_down = st.landing_speed * dt
-        self.o_com = np.array([0.0, 0.0, r.com_height - r.geometry.hip_height])
         # the plan, as arrays (and lists, for scalar reads) the loop indexes
         self.n = plan.t.size
         self.com = plan.com[:, :2].tolist()
@@ -260,7 +273,6 @@ class Stabilizer:
             cop_m.append((cd * px_ - sd * py_, sd * px_ + cd * py_))
         cop_d = [(0.0, 0.0), (0.0, 0.0)]
         share = [0.0, 0.0]
-        hx, hy = self.hx, self.hy
         if len(stance) == 2:
             (lx, ly), (rx, ry) = a
             ex, ey = lx - rx, ly - ry
@@ -268,12 +280,14 @@ class Stabilizer:
             alpha = _clamp(((pdx - rx) * ex + (pdy - ry) * ey) / den, 0.0, 1.0)
             plx, ply = rx + alpha * ex, ry + alpha * ey
             share = [alpha, 1.0 - alpha]
-            off = (_clamp(pdx - plx, -hx, hx), _clamp(pdy - ply, -hy, hy))
+            bx = self.box2
+            off = (_clamp(pdx - plx, bx[0], bx[1]), _clamp(pdy - ply, bx[2], bx[3]))
             cop_d = [off, off]
             pdx, pdy = plx + off[0], ply + off[1]
         elif len(stance) == 1:
             i = stance[0]
-            cop_d[i] = (_clamp(pdx - a[i][0], -hx, hx), _clamp(pdy - a[i][1], -hy, hy))
+            bx = self.box[i]
+            cop_d[i] = (_clamp(pdx - a[i][0], bx[0], bx[1]), _clamp(pdy - a[i][1], bx[2], bx[3]))
             pdx, pdy = a[i][0] + cop_d[i][0], a[i][1] + cop_d[i][1]
             share[i] = 1.0
         # -- CoM admittance on the measured ZMP: Δc̈ = A_c (p_meas − p_d)
