@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 pytest.importorskip("pinocchio")
 
@@ -204,35 +206,242 @@ def test_what_is_not_built_yet_is_refused_by_name(argv, tmp_path, capsys):
     assert not out.exists() or not any(out.iterdir())
 
 
-@pytest.mark.parametrize("name", list(ROBOTS))
-def test_leg_ik_round_trip_for_each_joint_order(name):
-    """FK of the IK's answer meets the target to 1e-6 m and 1e-6 rad along a trajectory that
-    moves the base and both ankles (yaw-roll-pitch Romeo, pitch-roll-yaw G1)."""
-    import pinocchio as pin
+# ---------------------------------------------------------------------------------------------
+# the leg IK
 
+FK_TOL = 1e-6  # FK of the IK's answer against its target, m and rad (the issue's tolerance)
+SAME_AS_NEWTON_RAD = 1e-8  # the IK against the former per-sample Newton (its 1e-10 stop)
+SIDES = ("left", "right")
+
+
+def _ik(cfg_or_name):
     from antislip.robot_model import leg_ik_of
 
-    ik = leg_ik_of(load_config(EXAMPLES / ROBOTS[name][0]).robot)
-    m, d = ik.model, ik.data
-    pin.forwardKinematics(m, d, ik.q_walk)
-    ankle0 = {s: d.oMi[ik.ankle[s]].translation.copy() for s in ("left", "right")}
-    t = np.arange(600) * 1e-3
+    cfg = cfg_or_name
+    if isinstance(cfg_or_name, str):
+        cfg = load_config(EXAMPLES / ROBOTS[cfg_or_name][0])
+    return leg_ik_of(cfg.robot)
+
+
+def _walk(ik, n: int = 600):
+    """t, base and ankle targets that move the base and swing both ankles about the walking
+    posture."""
+    import pinocchio as pin
+
+    pin.forwardKinematics(ik.model, ik.data, ik.q_walk)
+    ankle0 = {s: ik.data.oMi[ik.ankle[s]].translation.copy() for s in SIDES}
+    t = np.arange(n) * 1e-3
     base = ik.q_walk[:3] + np.stack([0.1 * np.sin(t), 0.01 * np.sin(3 * t), -0.01 * t], 1)
     swing = np.stack([0.08 * np.sin(4 * t), 0 * t, 0.03 * np.abs(np.sin(4 * t))], 1)
-    ankles = {"left": ankle0["left"] + swing, "right": ankle0["right"] - swing * [1, 0, 0]}
-    q = ik.solve(t, base, ankles)
+    return t, base, {"left": ankle0["left"] + swing, "right": ankle0["right"] - swing * [1, 0, 0]}
+
+
+def _fk_error(ik, base, ankles, q, every: int = 1) -> float:
+    """The largest error of pinocchio's FK of ``q`` against the targets, m or rad."""
+    import pinocchio as pin
+
+    m, d = ik.model, ik.data
     worst = 0.0
-    for k in range(0, t.size, 37):
+    for k in range(0, len(base), every):
         qq = ik.q_walk.copy()
         qq[:3] = base[k]
-        for c, s in enumerate(("left", "right")):
+        for c, s in enumerate(SIDES):
             qq[ik.idx_q[s]] = q[k, 6 * c : 6 * c + 6]
         pin.forwardKinematics(m, d, qq)
-        for s in ("left", "right"):
+        for s in SIDES:
             M = d.oMi[ik.ankle[s]]
             worst = max(worst, np.abs(M.translation - ankles[s][k]).max())
             worst = max(worst, np.abs(pin.log3(M.rotation.T @ ik.R_ankle[s])).max())
-    assert worst < 1e-6
+    return worst
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_leg_ik_round_trip_for_each_joint_order(name):
+    """FK of the IK's answer meets the target to 1e-6 m and 1e-6 rad along a trajectory that
+    moves the base and both ankles (yaw-roll-pitch Romeo by the closed form, pitch-roll-yaw G1,
+    whose hip axes are offset, by Newton)."""
+    ik = _ik(name)
+    assert ik.method == {s: {"romeo": "analytic", "g1": "numerical"}[name] for s in SIDES}
+    t, base, ankles = _walk(ik)
+    q = ik.solve(t, base, ankles)
+    assert _fk_error(ik, base, ankles, q, every=7) < FK_TOL
+
+
+def test_why_the_g1_leg_is_solved_numerically():
+    """The G1's hip axes miss each other by 1.8 cm and its ankle roll axis sits 1.8 cm below
+    the pitch axis: no closed form, and ``why`` says so."""
+    ik = _ik("g1")
+    assert "hip axes do not meet" in ik.why["left"] and "ankle axes" in ik.why["left"]
+    assert _ik("romeo").why == {"left": "", "right": ""}
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_leg_ik_equals_the_former_per_sample_newton_on_the_example_plans(name):
+    """The vectorised IK (closed form on Romeo, batched Newton on the G1) gives the former
+    per-sample Newton's joints to 1e-8 rad on each example robot's default plan."""
+    from antislip import plan
+
+    p = plan(load_config(EXAMPLES / ROBOTS[name][0]), case=1)
+    ik = _ik(name)
+    ankles = {"left": p.ankle_left, "right": p.ankle_right}
+    q_old = ik._solve_newton(p.t, p.pelvis, ankles)
+    np.testing.assert_array_equal(p.q, ik.solve(p.t, p.pelvis, ankles))
+    assert np.abs(p.q - q_old).max() < SAME_AS_NEWTON_RAD
+
+
+def test_leg_chain_fk_and_jacobian_are_pinocchio_s():
+    """The numpy FK of a leg (fixed placements and joint rotations) is pinocchio's at random
+    angles, and its Jacobian the central differences of that FK."""
+    import pinocchio as pin
+
+    for name in ROBOTS:
+        ik = _ik(name)
+        rng = np.random.default_rng(3)
+        for s in SIDES:
+            leg = ik.legs[s]
+            q = leg.q_walk[:, None] + rng.uniform(-0.6, 0.6, (6, 20))
+            p, R, origins, axes = leg.fk(q, frames=True)
+            for k in range(q.shape[1]):
+                qq = ik.q_walk.copy()
+                qq[ik.idx_q[s]] = q[:, k]
+                pin.forwardKinematics(ik.model, ik.data, qq)
+                M = ik.data.oMi[ik.ankle[s]]
+                world = qq[:3] + leg.t_BH + leg.R_wH @ p[:, k]
+                np.testing.assert_allclose(world, M.translation, atol=1e-12)
+                np.testing.assert_allclose(leg.R_wH @ R[:, :, k], M.rotation, atol=1e-12)
+            J = leg.jacobian(p, origins, axes)
+            h = 1e-6
+            for i in range(6):
+                dq = np.zeros((6, 1))
+                dq[i] = h
+                (pp, Rp), (pm, Rm) = leg.fk(q + dq), leg.fk(q - dq)
+                np.testing.assert_allclose(J[:, :3, i].T, (pp - pm) / (2 * h), atol=1e-8)
+                # the rotation vector's rate: vee(dR Rᵀ)
+                W = np.einsum("ijn,kjn->ikn", Rp - Rm, R) / (2 * h)
+                w = np.stack([W[2, 1], W[0, 2], W[1, 0]])
+                np.testing.assert_allclose(J[:, 3:, i].T, w, atol=1e-8)
+
+
+AXES = {"roll": "1 0 0", "pitch": "0 1 0", "yaw": "0 0 1"}
+ORDERS = [("yaw", "roll", "pitch"), ("pitch", "roll", "yaw"), ("roll", "pitch", "yaw")]
+
+
+def _biped_urdf(hip_order: tuple[str, str, str], offsets: str) -> str:
+    """A pelvis and two six-joint legs: the hip axes in ``hip_order``, then knee pitch, ankle
+    pitch and ankle roll. ``offsets``: ``none`` (every hip axis through one point, the ankle
+    axes too); ``hip`` (the second and third hip joints off the axes before them, as on the
+    G1); ``along`` (the second hip joint moved along the first axis and the ankle roll joint
+    along its own, so that the axes still meet, the knee forward and outward of the hip, the
+    third hip axis tilted 0.1 rad about x and the knee tilted back)."""
+
+    def link(name: str, mass: float, z: float, box: str | None = None) -> str:
+        col = ""
+        if box:
+            col = (f'<collision><origin xyz="0.03 0 -0.05"/><geometry><box size="{box}"/>'
+                   "</geometry></collision>")  # fmt: skip
+        return (f'<link name="{name}"><inertial><origin xyz="0 0 {z}"/><mass value="{mass}"/>'
+                '<inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
+                f"</inertial>{col}</link>")  # fmt: skip
+
+    def joint(name: str, parent: str, child: str, xyz: str, axis: str, rpy: str) -> str:
+        return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/>'
+                f'<child link="{child}"/><origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>'
+                '<limit lower="-2.5" upper="2.5" effort="200" velocity="10"/></joint>')  # fmt: skip
+
+    parts = [link("pelvis", 12.0, 0.1)]
+    for s, y in (("l", 1.0), ("r", -1.0)):
+        xyz = [f"0 {0.1 * y} -0.05", "0 0 0", "0 0 0", "0 0 -0.3", "0 0 -0.3", "0 0 0"]
+        rpy = ["0 0 0"] * 6
+        if offsets == "hip":
+            xyz[1:3] = [f"0 {0.03 * y} -0.01", "0.025 0 -0.01"]
+        elif offsets == "along":
+            along = {"roll": "0.02 0 0", "pitch": f"0 {0.02 * y} 0", "yaw": "0 0 -0.04"}
+            xyz[1] = along[hip_order[0]]
+            xyz[3:] = [f"0.02 {0.01 * y} -0.3", "-0.01 0 -0.29", "0.02 0 0"]
+            rpy[2:4] = ["0.1 0 0", "-0.1 0 0"]
+        names = [f"{s}_hip_{a}" for a in hip_order] + [f"{s}_knee", f"{s}_ankle_pitch",
+                                                       f"{s}_ankle_roll"]  # fmt: skip
+        axes = [AXES[a] for a in hip_order] + [AXES["pitch"], AXES["pitch"], AXES["roll"]]
+        parent = "pelvis"
+        for k in range(6):
+            child = f"{s}_foot" if k == 5 else f"{names[k]}_link"
+            box = "0.22 0.1 0.02" if k == 5 else None
+            parts.append(link(child, 2.0 if k < 5 else 1.0, -0.15 if k in (2, 3) else 0.0, box))
+            parts.append(joint(names[k], parent, child, xyz[k], axes[k], rpy[k]))
+            parent = child
+    return '<robot name="biped">' + "".join(parts) + "</robot>"
+
+
+@pytest.mark.parametrize("offsets", ["none", "along", "hip"])
+@pytest.mark.parametrize("order", ORDERS, ids="-".join)
+def test_leg_ik_of_synthetic_legs_for_each_hip_order(order, offsets, tmp_path):
+    """Yaw-roll-pitch, pitch-roll-yaw and roll-pitch-yaw hips: the closed form where the hip
+    axes meet (offsets along the axes, along the thigh and the shank, a tilted axis allowed),
+    Newton where they do not; FK meets the targets to 1e-6 and the answer is the former
+    per-sample Newton's to 1e-8 rad."""
+    path = tmp_path / f"{'_'.join(order)}_{offsets}.urdf"
+    path.write_text(_biped_urdf(order, offsets))
+    cfg = load_config(
+        overrides={"robot.description": str(path), "robot.feet.left": "l_foot",
+                   "robot.feet.right": "r_foot"}  # fmt: skip
+    )
+    assert robot_parameters(cfg.robot).joint_axes["left"] == (*order, "pitch", "pitch", "roll")
+    ik = _ik(cfg)
+    expected = "numerical" if offsets == "hip" else "analytic"
+    assert ik.method == {"left": expected, "right": expected}, ik.why
+    t, base, ankles = _walk(ik)
+    q = ik.solve(t, base, ankles)
+    assert _fk_error(ik, base, ankles, q, every=11) < FK_TOL
+    assert np.abs(q - ik._solve_newton(t, base, ankles)).max() < SAME_AS_NEWTON_RAD
+
+
+@pytest.mark.parametrize("side", SIDES)
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_an_ankle_out_of_reach_names_the_leg_and_the_first_time(name, side):
+    """Both solvers raise UnreachablePose for the first sample out of reach (left leg first),
+    with the leg, the time and the shortfall."""
+    from antislip import UnreachablePose
+
+    ik = _ik(name)
+    t, base, ankles = _walk(ik, 200)
+    far = ankles[side].copy()
+    far[120:150, 2] -= 0.3  # 30 cm lower than the stance: past the reach
+    ankles = {**ankles, side: far}
+    with pytest.raises(UnreachablePose) as ei:
+        ik.solve(t, base, ankles)
+    assert ei.value.leg == side and ei.value.t_s == pytest.approx(t[120])
+    assert ei.value.distance_short_m > 0
+    with pytest.raises(UnreachablePose) as old:
+        ik._solve_newton(t, base, ankles)
+    assert (old.value.leg, old.value.t_s) == (ei.value.leg, ei.value.t_s)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    name=st.sampled_from(list(ROBOTS)),
+    dx=st.floats(-0.15, 0.15),
+    dy=st.floats(-0.05, 0.05),
+    dz=st.floats(-0.05, 0.08),
+    base=st.tuples(st.floats(-0.03, 0.03), st.floats(-0.03, 0.03), st.floats(-0.04, 0.01)),
+)
+def test_property_leg_ik_meets_any_reachable_target(name, dx, dy, dz, base):
+    """Any ankle target about the stance, any base shift: FK of the answer meets the target to
+    1e-6, the same answer as the former Newton's, or both call the pose unreachable."""
+    from antislip import UnreachablePose
+
+    ik = _ik(name)
+    t, b, ankles = _walk(ik, 3)
+    b = b[:1] + np.asarray(base)
+    ankles = {"left": ankles["left"][:1] + [dx, dy, dz], "right": ankles["right"][:1]}
+    try:
+        q_old = ik._solve_newton(t[:1], b, ankles)
+    except UnreachablePose:
+        with pytest.raises(UnreachablePose):
+            ik.solve(t[:1], b, ankles)
+        return
+    q = ik.solve(t[:1], b, ankles)
+    assert _fk_error(ik, b, ankles, q) < FK_TOL
+    assert np.abs(q - q_old).max() < SAME_AS_NEWTON_RAD
 
 
 def test_a_joint_limit_that_blocks_the_plan_names_leg_joint_and_time():

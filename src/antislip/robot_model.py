@@ -24,6 +24,15 @@ reach, the knees bent forward, the other joints at ``robot.posture`` (0 where no
   box, the bottoms of a set of spheres, a mesh's lowest face. ``robot.sole.polygon`` wins.
 - The joint limits of the twelve leg joints from ``<limit effort velocity lower upper>``.
 
+**The leg IK** (:class:`LegIK`): each leg's FK written in numpy as a product of pinocchio's
+fixed joint placements and rotations about the joint axes, over all samples at once. A leg whose
+three hip axes meet in one point and whose two ankle axes meet in one point (within
+``AXIS_TOL_M``; any hip order, any offsets along the thigh and the shank) is solved in closed
+form (Romeo, Talos, iCub); any other (the G1, whose hip and ankle axes are offset) by batched
+Newton steps started from a coarse pass along the trajectory. Every answer's FK meets its target
+to ``FK_TOL_M`` and ``FK_TOL_RAD``, or :class:`~antislip.errors.UnreachablePose` names the leg
+and the first time it fails.
+
 Frames: the world frame of the walking posture, x forward, z up, origin on the floor midway
 between the ankles. SI units.
 """
@@ -614,24 +623,365 @@ def _parameters(description, left, right, posture, fraction, polygon) -> RobotPa
 # ---------------------------------------------------------------------------------------------
 # inverse kinematics of the legs
 
+#: A closed form is used where the hip axes meet, and the ankle axes meet, within this, m.
+AXIS_TOL_M = 1e-9
+#: FK of every IK answer meets its target within these, or the pose is unreachable (m, rad).
+FK_TOL_M = 1e-6
+FK_TOL_RAD = 1e-6
+
+
+# The leg IK's arrays put the samples last, so that each component is one contiguous row:
+# vectors (3, N), rotations (3, 3, N) (R[i, j] is the (N,) series of entry i, j).
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the first axis, broadcast: (3, ...) arrays or one (3, 1) vector."""
+    a0, a1, a2, b0, b1, b2 = a[0], a[1], a[2], b[0], b[1], b[2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a · b over the first axis, broadcast."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _col(v: np.ndarray) -> np.ndarray:
+    """One vector (3,) as a column (3, 1) that broadcasts against (3, N)."""
+    return np.asarray(v, dtype=float).reshape(3, 1)
+
+
+def _rotate(axis: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rot(axis, q) v for angles ``q`` (N,), rad, about a unit ``axis`` (3,), and vectors ``v``
+    (3, N), (3, k, N) or (3, 1) (Rodrigues: cos q v + sin q axis × v + (1 − cos q)(axis·v) axis)."""
+    a = axis.reshape((3,) + (1,) * (v.ndim - 1))
+    c, s = np.cos(q), np.sin(q)
+    return c * v + s * _cross(a, v) + (1.0 - c) * _dot(a, v) * a
+
+
+def _mul(R: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """R M for rotations R (3, 3, N) and one M (3, 3): (R M)[i] = Mᵀ R[i], three products."""
+    return M.T @ R
+
+
+def _apply(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """R t (3, N) for rotations R (3, 3, N) and one vector t (3,)."""
+    return t @ R
+
+
+def _turn(R: np.ndarray, axis: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """R Rot(axis, q) for rotations R (3, 3, N), angles ``q`` (N,), rad, and a unit axis: about
+    ±x, ±y or ±z two columns mix (R Rot_z = [c r0 + s r1, c r1 − s r0, r2]); about any other
+    axis c R + s R K + (1 − c) (R axis) axisᵀ, K the axis' cross-product matrix."""
+    c, s = np.cos(q), np.sin(q)
+    k = int(np.argmax(np.abs(axis)))
+    if abs(abs(axis[k]) - 1.0) < 1e-15:
+        i, j = ((1, 2), (2, 0), (0, 1))[k]
+        s = s if axis[k] > 0 else -s
+        out = np.empty(R.shape)
+        out[:, k] = R[:, k]
+        ri, rj = R[:, i], R[:, j]
+        np.multiply(c, ri, out=out[:, i])
+        out[:, i] += s * rj
+        np.multiply(c, rj, out=out[:, j])
+        out[:, j] -= s * ri
+        return out
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return c * R + s * _mul(R, K) + (1.0 - c) * _apply(R, axis)[:, None] * axis[None, :, None]
+
+
+def _log3(R: np.ndarray) -> np.ndarray:
+    """(3, N) rotation vectors of rotations (3, 3, N) (angles below pi), rad."""
+    s = 0.5 * np.stack([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin × axis
+    sin = np.sqrt(_dot(s, s))
+    angle = np.arctan2(sin, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0))
+    small = sin < 1e-12
+    return s * np.where(small, 1.0, angle / np.where(small, 1.0, sin))
+
+
+def _subproblem1(w: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The angle θ (rad) with Rot(w, θ) x = y about the unit axis ``w`` (Paden–Kahan 1),
+    θ = atan2(w · (x⊥ × y⊥), x⊥ · y⊥), x⊥, y⊥ the parts across ``w``."""
+    w = _col(w)
+    xp = x - _dot(w, x) * w
+    yp = y - _dot(w, y) * w
+    return np.arctan2(_dot(w, _cross(xp, yp)), _dot(xp, yp))
+
+
+def _subproblem2(w1, w2, p, q, sign: float):
+    """Angles (θ1, θ2) with Rot(w1, θ1) Rot(w2, θ2) p = q about two unit axes through one
+    point (Paden–Kahan 2): z = Rot(w2, θ2) p = α w1 + β w2 + γ w1 × w2, where
+    w1·z = w1·q, w2·z = w2·p, |z| = |p|; ``sign`` picks the sign of γ (the branch).
+    ``p``, ``q``: (3, N) or (3, 1). Returns θ1 and θ2 (N,), rad."""
+    c = float(w1 @ w2)
+    u = np.cross(w1, w2)
+    a1, a2 = w1 @ q, w2 @ p
+    alpha = (a1 - c * a2) / (1.0 - c * c)
+    beta = (a2 - c * a1) / (1.0 - c * c)
+    g2 = _dot(p, p) - alpha**2 - beta**2 - 2.0 * alpha * beta * c  # γ² |w1 × w2|²
+    gamma = sign * np.sqrt(np.maximum(g2, 0.0) / float(u @ u))
+    z = _col(w1) * alpha + _col(w2) * beta + _col(u) * gamma
+    return _subproblem1(w1, z, q), _subproblem1(w2, p, z)
+
+
+def _line_point(origins: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """The point nearest to lines (k, 3) through ``origins`` along unit ``dirs``, and its
+    largest distance to them, m; ``None`` when the lines are parallel (no single point)."""
+    P = np.eye(3)[None] - dirs[:, :, None] * dirs[:, None, :]
+    A = P.sum(axis=0)
+    if np.linalg.cond(A) > 1e9:
+        return None
+    x = np.linalg.solve(A, np.einsum("kij,kj->i", P, origins))
+    return x, float(max(np.linalg.norm(Pk @ (x - o)) for Pk, o in zip(P, origins)))
+
+
+class _LegChain:
+    """One leg as a product of fixed placements and joint rotations, vectorised over samples.
+
+    H is the frame of the leg's first joint at zero angle (fixed to the base, whose orientation
+    is the walking posture's). With pinocchio's joint placements M_i = (R_i, t_i) (parent
+    joint to joint i) and unit axes a_i, the last joint's pose in H is
+
+        T_H6(q) = Rot(a1, q1) M2 Rot(a2, q2) M3 ... M6 Rot(a6, q6).
+
+    Arrays put the samples last: positions (3, N), rotations (3, 3, N), angles (6, N).
+    """
+
+    MAX_STEP = 0.5  # rad, the largest joint change of one Newton step
+
+    def __init__(self, model, joints: list[int], base_R: np.ndarray, R_target: np.ndarray,
+                 q_walk: np.ndarray) -> None:  # fmt: skip
+        for j, parent in zip(joints[1:], joints[:-1]):
+            if model.parents[j] != parent:
+                raise ConfigError("robot.description", model.names[j], "leg joints not in a chain")
+        if model.parents[joints[0]] != 1:
+            raise ConfigError("robot.description", model.names[joints[0]],
+                              "the hip's first joint must hang from the base")  # fmt: skip
+        for j in joints:
+            if not model.joints[j].shortname().startswith("JointModelR"):
+                raise ConfigError("robot.description", model.names[j],
+                                  "a leg joint must be revolute")  # fmt: skip
+        first = model.jointPlacements[joints[0]]
+        self.R_wH = base_R @ first.rotation  # world rotation of H
+        self.t_BH = base_R @ first.translation  # base origin -> H origin, world, m
+        self.axes = [a / np.linalg.norm(a) for a in (_joint_axis(model.joints[j]) for j in joints)]
+        self.R_M = [np.eye(3)] + [model.jointPlacements[j].rotation.copy() for j in joints[1:]]
+        self.t_M = [np.zeros(3)] + [model.jointPlacements[j].translation.copy() for j in joints[1:]]
+        self.R_target = self.R_wH.T @ R_target  # the last joint's orientation in H (fixed)
+        self.q_walk = np.asarray(q_walk, dtype=float)
+        self.closed, self.why = _ClosedForm.of(self)
+
+    def to_h(self, base: np.ndarray, p_world: np.ndarray) -> np.ndarray:
+        """(3, N) in H of world points (N, 3), the base at (N, 3) ``base``, m."""
+        return self.R_wH.T @ (p_world - base - self.t_BH).T
+
+    def fk(self, q: np.ndarray, frames: bool = False):
+        """The last joint's position (3, N), m, and rotation (3, 3, N) in H for joint angles
+        ``q`` (6, N), rad; with ``frames``, also each joint's origin and axis in H (lists of
+        six (3, N)) for :meth:`jacobian`."""
+        n = q.shape[1]
+        R = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, n))
+        p = np.zeros((3, n))
+        origins, axes = [], []
+        for i in range(6):
+            if i:
+                p = p + _apply(R, self.t_M[i])
+                R = _mul(R, self.R_M[i])
+            if frames:
+                origins.append(p)
+                axes.append(_apply(R, self.axes[i]))
+            R = _turn(R, self.axes[i], q[i])
+        return (p, R, origins, axes) if frames else (p, R)
+
+    @staticmethod
+    def jacobian(p, origins, axes) -> np.ndarray:
+        """(N, 6, 6) Jacobian of (position, rotation vector) in H: column i is
+        [w_i × (p − o_i); w_i], o_i and w_i joint i's origin and axis."""
+        n = p.shape[1]
+        J = np.empty((6, 6, n))
+        for i, (o, w) in enumerate(zip(origins, axes)):
+            J[:3, i] = _cross(w, p - o)
+            J[3:, i] = w
+        return J.transpose(2, 0, 1)
+
+    def rotation_error(self, R: np.ndarray) -> np.ndarray:
+        """(3, N) rotation vectors log(R_target Rᵀ) in H of rotations (3, 3, N), rad."""
+        return -_log3(_mul(R, self.R_target.T))  # R R_targetᵀ = (R_target Rᵀ)ᵀ
+
+    def errors(self, q: np.ndarray, p_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position error (N,), m, and rotation error (N,), rad, of FK against the targets."""
+        p, R = self.fk(q)
+        d, e_r = p_target - p, self.rotation_error(R)
+        return np.sqrt(_dot(d, d)), np.sqrt(_dot(e_r, e_r))
+
+    def newton(self, q0: np.ndarray, p_target: np.ndarray, tol: float, iterations: int):
+        """Newton steps on (position, rotation vector) of every sample at once: batched 6x6
+        solves, each step at most ``MAX_STEP`` rad a joint, solved samples set aside.
+        Returns q (6, N) and whether each sample's error met ``tol`` (m and rad)."""
+        q = q0.copy()
+        todo = np.arange(q.shape[1])
+        done = np.zeros(q.shape[1], dtype=bool)
+        for it in range(iterations + 1):
+            p, R, origins, axes = self.fk(q[:, todo], frames=True)
+            e = np.concatenate([p_target[:, todo] - p, self.rotation_error(R)])
+            ok = np.abs(e).max(axis=0) < tol
+            done[todo[ok]] = True
+            if ok.all() or it == iterations:
+                break
+            keep = ~ok
+            todo, e, p = todo[keep], e[:, keep], p[:, keep]
+            J = self.jacobian(p, [o[:, keep] for o in origins], [w[:, keep] for w in axes])
+            try:
+                dq = np.linalg.solve(J, e.T[:, :, None])[:, :, 0].T
+            except np.linalg.LinAlgError:  # a singular leg (straight knee): least squares
+                dq = np.einsum("nij,jn->in", np.linalg.pinv(J), e)
+            dq *= np.minimum(1.0, self.MAX_STEP / np.maximum(np.abs(dq).max(axis=0), 1e-300))
+            q[:, todo] += dq
+        return q, done
+
+
+class _ClosedForm:
+    """The closed-form IK of a leg whose three hip axes meet in one point C and whose two ankle
+    axes meet in one point A (each within ``AXIS_TOL_M``), any axis order, any fixed offsets
+    along the thigh and the shank, the knee about any axis:
+
+    1. knee: |C − A| = d depends on q4 alone, |Rot(k, q4) u − v| = d with u, v the ankle and
+       hip centres in the knee's frame: α cos q4 + β sin q4 = (|u|² + |v|² − d²)/2 − (v·k)(u·k),
+       α = u·v − (u·k)(v·k), β = v·(k × u) (the law of cosines where the leg is planar);
+    2. ankle: the two ankle angles turn the vector A → C, known in the foot's frame, into its
+       direction in the shank's frame (Paden–Kahan subproblem 2);
+    3. hip: R_hip = R_target (R_knee R_ankle)⁻¹ split into the three hip angles about their own
+       axes in the leg's order (subproblem 2 for the first two, subproblem 1 for the third).
+
+    Each step has two branches; the three that give the walking posture back are kept (the
+    knee's side; the ankle and the hip away from their gimbal locks).
+    """
+
+    def __init__(self, leg: _LegChain, C: np.ndarray, A5: np.ndarray) -> None:
+        self.leg = leg
+        a, R_M, t_M = leg.axes, leg.R_M, leg.t_M
+        R23 = R_M[1] @ R_M[2]  # the third hip joint's frame in H at zero angles
+        t23 = t_M[1] + R_M[1] @ t_M[2]
+        self.C = _col(C)  # hip centre in H, m
+        self.v = _col(R_M[3].T @ (R23.T @ (C - t23) - t_M[3]))  # hip centre, knee frame, m
+        self.u = _col(t_M[4] + R_M[4] @ A5)  # ankle centre in the shank (after the knee), m
+        self.a6 = _col(R_M[5].T @ (A5 - t_M[5]))  # ankle centre in the last joint's frame, m
+        k, u, v = a[3], self.u[:, 0], self.v[:, 0]
+        self.kk = float((v @ k) * (u @ k))
+        self.uv2 = float(u @ u + v @ v)
+        alpha = float(u @ v) - self.kk
+        beta = float(v @ np.cross(k, u))
+        self.phi, self.rho = math.atan2(beta, alpha), math.hypot(alpha, beta)
+        self.b6 = R_M[5] @ a[5]  # the last axis in the ankle's first joint's frame
+        self.w = (a[0], R_M[1] @ a[1], R23 @ a[2])  # hip axes in H
+        x = np.cross(self.w[2], [1.0, 0.0, 0.0])
+        if np.linalg.norm(x) < 0.5:
+            x = np.cross(self.w[2], [0.0, 1.0, 0.0])
+        self.x3 = _col(x / np.linalg.norm(x))  # a direction across the third hip axis
+        # R23ᵀ w3 and R23ᵀ x3, which R_H3 turns into w3 and x3
+        self.hip_vectors = np.stack([a[2], R23.T @ self.x3[:, 0]], axis=1)[:, :, None]
+        self.signs = (1.0, 1.0, 1.0)
+
+    @classmethod
+    def of(cls, leg: _LegChain) -> tuple[_ClosedForm | None, str]:
+        """The leg's closed form, or ``None`` and the condition it fails."""
+        a, R_M, t_M = leg.axes, leg.R_M, leg.t_M
+        w = (a[0], R_M[1] @ a[1], R_M[1] @ R_M[2] @ a[2])  # hip axes at zero angles, in H
+        o3 = t_M[1] + R_M[1] @ t_M[2]
+        hip = _line_point(np.stack([np.zeros(3), t_M[1], o3]), np.stack(w))
+        # the ankle axes, in the frame of the ankle's first joint
+        ankle = _line_point(np.stack([np.zeros(3), t_M[5]]), np.stack([a[4], R_M[5] @ a[5]]))
+        why = [
+            f"the {part} axes do not meet in one point "
+            + ("(parallel)" if meet is None else f"(the nearest point is {meet[1]:.3g} m off one)")
+            for part, meet in (("hip", hip), ("ankle", ankle))
+            if meet is None or meet[1] > AXIS_TOL_M
+        ]
+        if min(np.linalg.norm(np.cross(w[0], w[1])), np.linalg.norm(np.cross(w[1], w[2]))) < 1e-6:
+            why.append("two neighbouring hip axes are parallel")
+        if why:
+            return None, "; ".join(why)
+        cf = cls(leg, hip[0], ankle[0])
+        if cf.rho < 1e-9:
+            return None, "the knee axis passes through the hip or the ankle centre"
+        # the branches that give the walking posture back, and only those
+        p_walk, _ = leg.fk(leg.q_walk[:, None])
+        fits = []
+        for signs in np.ndindex(2, 2, 2):
+            cf.signs = tuple(1.0 - 2.0 * s for s in signs)
+            q, ok = cf.solve(p_walk)
+            if ok[0] and np.abs(q[:, 0] - leg.q_walk).max() < 1e-9:
+                fits.append(cf.signs)
+        if len(fits) != 1:
+            return None, "the walking posture is on no single branch of the closed form"
+        cf.signs = fits[0]
+        return cf, ""
+
+    def solve(self, p_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(6, N) joint angles (rad) that put the last joint at ``p_target`` (3, N) in H with
+        the target orientation, and which samples the knee reaches (N,) bool."""
+        leg = self.leg
+        a, R_M, R_t = leg.axes, leg.R_M, leg.R_target
+        A_h = p_target + R_t @ self.a6  # ankle centre in H
+        CA = self.C - A_h
+        # 1. knee
+        ratio = (0.5 * (self.uv2 - _dot(CA, CA)) - self.kk) / self.rho
+        ok = np.abs(ratio) <= 1.0
+        q4 = self.phi + self.signs[0] * np.arccos(np.clip(ratio, -1.0, 1.0))
+        # 2. ankle: R_M5 Rot(a5, q5) R_M6 Rot(a6, q6) w6 = w4, w the vector A -> C
+        w6 = R_t.T @ CA  # in the last joint's frame
+        w4 = _rotate(a[3], -q4, self.v) - self.u  # in the shank's frame
+        q5, q6 = _subproblem2(a[4], self.b6, R_M[5] @ w6, R_M[4].T @ w4, self.signs[1])
+        # 3. hip: Rot(w1, q1) Rot(w2, q2) Rot(w3, q3) = Rh = R_H3 R23ᵀ, where R_H3 = R_t R_36ᵀ,
+        # R_36 = R_M4 Rot(a4, q4) R_M5 Rot(a5, q5) R_M6 Rot(a6, q6); Rh w3 and Rh x3 only
+        x = np.tensordot(R_M[3].T, self.hip_vectors, 1)
+        x = np.tensordot(R_M[4].T, _rotate(a[3], -q4, x), 1)
+        x = np.tensordot(R_M[5].T, _rotate(a[4], -q5, x), 1)
+        Rh_w3, Rh_x3 = np.moveaxis(np.tensordot(R_t, _rotate(a[5], -q6, x), 1), 1, 0)
+        w1, w2, w3 = self.w
+        q1, q2 = _subproblem2(w1, w2, _col(w3), Rh_w3, self.signs[2])
+        q3 = _subproblem1(w3, self.x3, _rotate(w2, -q2, _rotate(w1, -q1, Rh_x3)))
+        q = np.stack([q1, q2, q3, q4, q5, q6])
+        # each angle on the walking posture's turn (atan2 gives (-pi, pi])
+        qw = leg.q_walk[:, None]
+        return qw + (q - qw + math.pi) % (2 * math.pi) - math.pi, ok
+
 
 class LegIK:
-    """Inverse kinematics of a described robot's legs along a trajectory.
+    """Inverse kinematics of a described robot's legs along a trajectory, all samples at once.
 
     The model is reduced to the floating base and the twelve leg joints (the others locked at
-    ``robot.posture``). For each leg and sample, Newton steps on the pose error of the leg's
-    last joint (the planner's ankle point; pinocchio's ``log6`` and joint Jacobian, in the
-    joint's frame) solve for the six leg joints, warm started from the previous sample, so a
-    smooth trajectory needs one or two steps a sample. Works for any joint order: no closed form
-    is assumed. It loops over the samples in Python (about 0.07 ms a sample for both legs): the
-    one planner stage that is not vectorised yet.
+    ``robot.posture``); pinocchio gives each leg's fixed joint placements and axes, from which
+    numpy writes the leg's FK as a product of placements and joint rotations over all samples
+    (:class:`_LegChain`). Per leg, ``method[side]`` is
+
+    - ``"analytic"``: the three hip axes meet in one point and the two ankle axes meet in one
+      point (within ``AXIS_TOL_M``), whatever the order of the hip axes and the offsets along
+      the thigh and the shank: the closed form of :class:`_ClosedForm` (knee by the law of
+      cosines, ankle and hip by Paden–Kahan subproblems), on the walking posture's branches.
+      Romeo (yaw-roll-pitch) is one, and so are example-robot-data's Talos and iCub.
+    - ``"numerical"``: otherwise (``why[side]`` says which condition fails; the G1's hip and
+      ankle axes are offset): Newton steps on the last joint's pose error (position and
+      rotation vector in H) for every sample at once, batched 6x6 solves, each step at most
+      0.5 rad a joint. They start from every ``STRIDE``-th sample solved from the walking
+      posture and the samples between interpolated (warm started along the trajectory: one
+      or two steps a sample); a sample that does not converge starts again from its nearest
+      solved neighbour's answer.
+
+    Newton stops at a pose error below ``TOL`` (1e-10 m and rad) and the closed form is exact
+    to about 1e-15 (Newton refines any sample where it is not), so either path gives the former
+    per-sample Newton's joints to 1e-8 rad (``_solve_newton``, kept for the tests). A sample
+    whose FK misses its target by more than ``FK_TOL_M`` or ``FK_TOL_RAD`` is unreachable.
+    Where the per-sample loop took about 0.07 ms a sample for both legs, the closed form
+    takes about 1.5 µs and the batched Newton about 5 µs (``benchmarks/bench_robot.py``).
 
     Targets: the base (root joint) position with the walking posture's orientation, and each
     leg's last joint at a position with the walking posture's orientation (feet flat).
     """
 
-    TOL = 1e-10  # pose error norm at which a sample is solved (m and rad)
+    TOL = 1e-10  # Newton: largest pose error component at which a sample is solved (m, rad)
     ITERATIONS = 30
+    ROUNDS = 50  # warm restarts of samples Newton did not solve
+    STRIDE = 16  # samples between the ones a numerical leg solves first, for its start
 
     def __init__(self, robot) -> None:
         import pinocchio as pin
@@ -665,18 +1015,100 @@ class LegIK:
         self.names = tuple(desc.legs["left"] + desc.legs["right"])
         self.lower = np.array([m.lowerPositionLimit[i] for s in SIDES for i in self.idx_q[s]])
         self.upper = np.array([m.upperPositionLimit[i] for s in SIDES for i in self.idx_q[s]])
+        R_base = self.data.oMi[1].rotation.copy()
+        self.legs = {
+            s: _LegChain(m, self.joints[s], R_base, self.R_ankle[s], self.q_walk[self.idx_q[s]])
+            for s in SIDES
+        }
+        self.method = {
+            s: "analytic" if self.legs[s].closed is not None else "numerical" for s in SIDES
+        }
+        self.why = {s: self.legs[s].why for s in SIDES}
 
     def solve(self, t_s: np.ndarray, base: np.ndarray, ankles: dict[str, np.ndarray]):
-        """(N, 12) leg joint angles, left leg then right, hip first.
+        """(N, 12) leg joint angles, left leg then right, hip first, rad.
 
         Args:
             t_s: (N,) time, s (for the error messages).
-            base: (N, 3) the base's position, m. ankles: side -> (N, 3) ankle pitch joint
-                positions, m.
+            base: (N, 3) the base's position, m. ankles: side -> (N, 3) positions of each
+                leg's last joint (the planner's ankle point), m.
 
         Raises:
-            UnreachablePose: a sample whose Newton steps do not converge (out of reach).
+            UnreachablePose: the first sample (left leg first) with no answer whose FK meets
+                the target to ``FK_TOL_M`` and ``FK_TOL_RAD`` (out of reach).
         """
+        base = np.asarray(base, dtype=float)
+        out = np.empty((len(t_s), 12))
+        for col, s in enumerate(SIDES):
+            leg = self.legs[s]
+            target = leg.to_h(base, np.asarray(ankles[s], dtype=float))
+            if leg.closed is not None:
+                q, ok = leg.closed.solve(target)
+                e_p, e_r = leg.errors(q, target)
+                solved = ok & (e_p < self.TOL) & (e_r < self.TOL)
+                q[:, ~ok] = leg.q_walk[:, None]
+                if not solved.all():  # rare: Newton refines the closed form
+                    q, solved = self._newton(leg, q, target, ~solved)
+            else:
+                q, solved = self._newton(leg, self._guess(leg, target), target)
+            if not solved.all():  # Newton's last step may still be within the tolerances
+                e_p, e_r = leg.errors(q[:, ~solved], target[:, ~solved])
+                solved[~solved] = (e_p <= FK_TOL_M) & (e_r <= FK_TOL_RAD)  # NaN is not
+            if not solved.all():
+                self._unreachable(s, t_s, base, ankles[s], int(np.argmin(solved)))
+            out[:, 6 * col : 6 * col + 6] = q.T
+        return out
+
+    def _guess(self, leg: _LegChain, target: np.ndarray) -> np.ndarray:
+        """Starting angles (6, N) for Newton along the trajectory ``target`` (3, N): every
+        ``STRIDE``-th sample solved from the walking posture, the others interpolated."""
+        n = target.shape[1]
+        q = np.repeat(leg.q_walk[:, None], n, axis=1)
+        if n < 4 * self.STRIDE:
+            return q
+        coarse = np.unique(np.r_[np.arange(0, n, self.STRIDE), n - 1])
+        qc, ok = self._newton(leg, q[:, coarse], target[:, coarse])
+        if ok.any():
+            k = np.arange(n)
+            q = np.stack([np.interp(k, coarse[ok], qc[j, ok]) for j in range(6)])
+        return q
+
+    def _newton(self, leg: _LegChain, q: np.ndarray, target: np.ndarray, todo=None):
+        """Newton on the samples ``todo`` ((N,) bool, all if ``None``) from ``q`` (6, N); those
+        left unsolved start again from their nearest solved neighbour's answer, until a round
+        solves none. Returns q (6, N) and which samples are solved (those not in ``todo``
+        count as solved)."""
+        q = q.copy()
+        solved = np.zeros(q.shape[1], dtype=bool) if todo is None else ~todo
+        idx = np.flatnonzero(~solved)
+        for rnd in range(self.ROUNDS):
+            q[:, idx], ok = leg.newton(q[:, idx], target[:, idx], self.TOL, self.ITERATIONS)
+            solved[idx[ok]] = True
+            idx = idx[~ok]
+            good = np.flatnonzero(solved)
+            if idx.size == 0 or good.size == 0 or (rnd > 0 and not ok.any()):
+                break
+            # the nearest solved sample, the earlier one on a tie
+            pos = np.clip(np.searchsorted(good, idx), 1, good.size) - 1
+            nxt = np.minimum(pos + 1, good.size - 1)
+            near = np.where(np.abs(good[nxt] - idx) < np.abs(good[pos] - idx), good[nxt], good[pos])
+            q[:, idx] = q[:, near]
+        return q, solved
+
+    def _unreachable(self, side: str, t_s, base, ankles, k: int):
+        from .errors import UnreachablePose
+
+        reach = self.params.thigh_length_m + self.params.shank_length_m
+        leg = self.legs[side]
+        hip = base[k] + leg.t_BH  # the leg's first joint
+        dist = float(np.linalg.norm(np.asarray(ankles[k]) - hip))
+        raise UnreachablePose(side, float(t_s[k]), dist, reach)
+
+    def _solve_newton(self, t_s: np.ndarray, base: np.ndarray, ankles: dict[str, np.ndarray]):
+        """The former solver, kept as the tests' reference: per sample and leg, Newton steps on
+        pinocchio's ``log6`` pose error of the last joint and its joint Jacobian (in the
+        joint's frame) until the error norm is below 1e-10, warm started from the previous
+        sample. Same arguments, result and errors as :meth:`solve`, about 0.07 ms a sample."""
         import pinocchio as pin
 
         from .errors import UnreachablePose
