@@ -93,12 +93,12 @@ robot:
       - -0.5
       - 0.5
 gait:
-  step_length: 0.3573689939561489
+  step_length: 0.3573716875607369
   step_width: 0.13
   steps: 6
   cycle: 0.38526315789473686
   double_support_ratio: 0.05
-  step_height: 0.03997081771955131
+  step_height: 0.039707616890290814
   swing_x: friction
   zmp_compensation: true
   closing_step: true

@@ -111,10 +111,10 @@ robot:
       - -0.5
       - 0.5
 gait:
-  step_length: 0.20265136639887327
+  step_length: 0.20470700360073718
   step_width: 0.192
   steps: 6
-  cycle: 0.608421052631579
+  cycle: 0.6147368421052631
   double_support_ratio: 0.05
   step_height: 0.02
   swing_x: friction
