@@ -972,7 +972,7 @@ class LegIK:
     per-sample Newton's joints to 1e-8 rad (``_solve_newton``, kept for the tests). A sample
     whose FK misses its target by more than ``FK_TOL_M`` or ``FK_TOL_RAD`` is unreachable.
     Where the per-sample loop took about 0.07 ms a sample for both legs, the closed form
-    takes about 1.5 µs and the batched Newton about 5 µs (``benchmarks/bench_robot.py``).
+    takes about 1.3 µs and the batched Newton 5 to 8 µs (``benchmarks/bench_robot.py``).
 
     Targets: the base (root joint) position with the walking posture's orientation, and each
     leg's last joint at a position with the walking posture's orientation (feet flat).
