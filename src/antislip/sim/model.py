@@ -1,5 +1,11 @@
 """The multibody robot as a MuJoCo model, built in code from a :class:`~antislip.config.Config`.
 
+A config with ``robot.description`` gets the robot of that URDF instead
+(:mod:`antislip.sim.described`), with the same names for what the rest of the simulator reads
+(``trunk``, ``root``, ``{side}_foot``, ``{side}_ankle``, ``imu``, ``{joint}_servo``, the
+sensors) and the joints the plan does not move held by the keyframe ``posture``
+(:func:`posture_qpos`, :func:`posture_ctrl`). The rest of this docstring is the Table 1 robot.
+
 One source of masses and lengths: every number comes from ``cfg.robot`` (Table 1 masses, the
 leg geometry and the resolved ``segments``) and ``cfg.sim`` (servo, joint and pad settings).
 
