@@ -127,3 +127,52 @@ def test_a_short_stabilized_walk_of_romeo(tmp_path):
     assert m["total_foot_yaw_slip_deg"] == pytest.approx(0.205, abs=0.03)
     assert m["max_mz_ratio"] < 1.0
     assert "LHipYaw" in m["torque_saturation_frac"]
+
+
+def _walk(config: Path, **over) -> dict:
+    from antislip.sim import simulate
+
+    cfg = load_config(config).with_overrides({"gait.steps": 10, **over})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return simulate(plan(cfg, case=1)).metrics
+
+
+@pytest.mark.slow
+def test_the_readme_romeo_walks_ten_strides_at_a_1s_cycle():
+    """README, walking in the simulator: Romeo, 1 s cycle, multibody plan, stabilized."""
+    m = _walk(EXAMPLES / "romeo.yaml", **{"gait.cycle": 1.0, "planner.model": "multibody"})
+    assert not m["fell"] and m["strides_completed"] == 10
+    assert m["total_foot_yaw_slip_deg"] == pytest.approx(0.58, abs=0.05)
+    assert m["max_abs_yaw_deg"] == pytest.approx(0.27, abs=0.05)
+    assert m["max_mz_ratio"] < 1.0
+
+
+@pytest.mark.parametrize(("name", "fall_s", "strides"), [("romeo", 5.08, 4), ("g1", 4.33, 5)])
+@pytest.mark.slow
+def test_the_readme_fastest_three_mass_gaits_fall_in_simulation(name, fall_s, strides):
+    """README, walking in the simulator: each robot's fastest slip-free gait (three-mass) falls
+    within 10 strides, its sole moment well over μN r̄."""
+    results = Path(__file__).parents[1] / "docs" / "results"
+    m = _walk(results / f"fastest_{name}" / "fastest.yaml")
+    assert m["fell"] and m["strides_completed"] == strides
+    assert m["fall_time_s"] == pytest.approx(fall_s, abs=0.05)
+    assert m["max_mz_ratio"] > 1.5
+
+
+@pytest.mark.slow
+def test_the_readme_paper_effect_on_romeo():
+    """README: at a 1 s cycle and 0.1 m steps, Romeo's friction-limited swing (Case 1) walks and
+    the quartic swing (Case 2) falls, both stabilized (`docs/results/cases_romeo`)."""
+    from antislip.sim import simulate
+
+    cfg = load_config(EXAMPLES / "romeo.yaml").with_overrides(
+        {"gait.steps": 2, "gait.cycle": 1.0, "gait.step_length": 0.1}
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m1 = simulate(plan(cfg, case=1)).metrics
+        m2 = simulate(plan(cfg, case=2)).metrics
+    assert not m1["fell"] and m1["strides_completed"] == 2
+    assert m1["total_foot_yaw_slip_deg"] == pytest.approx(1.62, abs=0.1)
+    assert m2["fell"] and m2["total_foot_yaw_slip_deg"] > 20.0

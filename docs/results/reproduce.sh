@@ -63,7 +63,23 @@ for robot in romeo g1; do
   antislip limits --json --config "examples/$robot.yaml" --set planner.model=multibody \
     > "$R/limits_${robot}_multibody.json"
   antislip fastest --config "examples/$robot.yaml" --out "$R/fastest_$robot" --quiet
+  # that gait, 10 strides, stabilized (sim.npz is not kept in git)
+  antislip simulate --config "$R/fastest_$robot/fastest.yaml" --set gait.steps=10 \
+    --out "$R/sim_${robot}_fastest" --quiet
+  # its steps at the multibody model's slip-free minimum cycle
+  antislip simulate --config "$R/fastest_$robot/fastest.yaml" --set gait.steps=10 \
+    --set planner.model=multibody --set gait.cycle=min --out "$R/sim_${robot}_fastest_multibody" \
+    --quiet || true  # Romeo's is out of reach (a one-line error, exit 2)
+  # the example's steps at a 1 s cycle, planned with the multibody model
+  antislip simulate --config "examples/$robot.yaml" --set gait.steps=10 --set gait.cycle=1.0 \
+    --set planner.model=multibody --out "$R/sim_${robot}_slow" --quiet
 done
+antislip simulate --config examples/romeo.yaml --set gait.steps=10 --set planner.model=multibody \
+  --out "$R/sim_romeo_multibody_min" --quiet
+# the four cases on Romeo: 2 strides at a 1 s cycle, 0.1 m steps (Cases 3-4 need the ankle
+# pitch past its -0.52 rad stop at the example's 0.15 m)
+antislip cases --config examples/romeo.yaml --set gait.steps=2 --set gait.cycle=1.0 \
+  --set gait.step_length=0.1 --out "$R/cases_romeo" --quiet
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"

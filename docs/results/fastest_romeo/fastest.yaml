@@ -144,8 +144,8 @@ sim:
   control: stabilized
   state: estimated
   timestep: 0.001
-  kp: 40000.0
-  kv: 800.0
+  kp: 5000.0
+  kv: 62.5
   armature: 0.05
   joint_damping: 1.0
   pads_nx: 5
