@@ -161,9 +161,10 @@ def test_the_readme_fastest_three_mass_gaits_fall_in_simulation(name, fall_s, st
 
 
 @pytest.mark.slow
-def test_the_readme_paper_effect_on_romeo():
-    """README: at a 1 s cycle and 0.1 m steps, Romeo's friction-limited swing (Case 1) walks and
-    the quartic swing (Case 2) falls, both stabilized (`docs/results/cases_romeo`)."""
+def test_the_readme_zmp_compensation_on_romeo():
+    """README: at a 1 s cycle and 0.1 m steps, Romeo's Case 1 (friction swing, compensated ZMP)
+    walks and Case 2 (the same swing, no compensation) falls, both stabilized
+    (`docs/results/cases_romeo`)."""
     from antislip.sim import simulate
 
     cfg = load_config(EXAMPLES / "romeo.yaml").with_overrides(

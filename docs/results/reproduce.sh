@@ -76,8 +76,8 @@ for robot in romeo g1; do
 done
 antislip simulate --config examples/romeo.yaml --set gait.steps=10 --set planner.model=multibody \
   --out "$R/sim_romeo_multibody_min" --quiet
-# the four cases on Romeo: 2 strides at a 1 s cycle, 0.1 m steps (Cases 3-4 need the ankle
-# pitch past its -0.52 rad stop at the example's 0.15 m)
+# the four cases on Romeo: 2 strides at a 1 s cycle, 0.1 m steps (the quartic swing of Cases
+# 3-4 needs the ankle pitch past its -0.52 rad stop at the example's 0.15 m)
 antislip cases --config examples/romeo.yaml --set gait.steps=2 --set gait.cycle=1.0 \
   --set gait.step_length=0.1 --out "$R/cases_romeo" --quiet
 # the paper's 1/6 leg-mass claim
