@@ -564,3 +564,20 @@ def test_the_readme_multibody_minimum_cycle_of_the_g1():
     assert p.summary["mz_ratio_max"] <= 1.0
     with pytest.raises(InfeasibleGait, match="yaw friction"):
         plan(cfg.with_overrides({"gait.cycle": stored["step_cycle_min_s"] - dt / (1 - r)}), case=1)
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_link_motions_equal_pinocchio_forward_kinematics(name):
+    """The multibody model's bodies of a described robot, all samples at once from the legs'
+    chains, equal pinocchio's forward kinematics sample by sample (1e-12 m, 1e-12)."""
+    from antislip import plan
+    from antislip.robot_model import _link_motions_pinocchio, link_motions
+
+    cfg = load_config(EXAMPLES / ROBOTS[name][0]).with_overrides({"gait.steps": 1})
+    p = plan(cfg, case=1)
+    fast = link_motions(cfg.robot, p.pelvis, p.q)
+    ref = _link_motions_pinocchio(cfg.robot, p.pelvis, p.q)
+    assert [b.link.name for b in fast] == [b.link.name for b in ref]
+    for a, b in zip(fast, ref, strict=True):
+        np.testing.assert_allclose(a.c, b.c, atol=1e-12)
+        np.testing.assert_allclose(a.R, b.R, atol=1e-12)

@@ -143,21 +143,32 @@ def test_the_readme_romeo_walks_ten_strides_at_a_1s_cycle():
     """README, walking in the simulator: Romeo, 1 s cycle, multibody plan, stabilized."""
     m = _walk(EXAMPLES / "romeo.yaml", **{"gait.cycle": 1.0, "planner.model": "multibody"})
     assert not m["fell"] and m["strides_completed"] == 10
-    assert m["total_foot_yaw_slip_deg"] == pytest.approx(0.58, abs=0.05)
-    assert m["max_abs_yaw_deg"] == pytest.approx(0.27, abs=0.05)
+    # pinned to docs/results/sim_romeo_slow; the walk is chaotic at this level (a 1e-16 m
+    # change of the plan moved the slip by 0.06 deg): rerun that study when the plan changes
+    assert m["total_foot_yaw_slip_deg"] == pytest.approx(0.52, abs=0.05)
+    assert m["max_abs_yaw_deg"] == pytest.approx(0.28, abs=0.05)
     assert m["max_mz_ratio"] < 1.0
 
 
-@pytest.mark.parametrize(("name", "fall_s", "strides"), [("romeo", 5.08, 4), ("g1", 4.33, 5)])
+@pytest.mark.parametrize(
+    ("fastest", "fall_s", "strides", "mz_ratio"),
+    [
+        ("fastest_romeo", 5.08, 4, 1.74),
+        ("fastest_g1", 4.33, 5, 2.01),
+        ("fastest_romeo_multibody", 5.44, 7, 1.68),
+        ("fastest_g1_multibody", 7.69, 10, 1.22),
+    ],
+)
 @pytest.mark.slow
-def test_the_readme_fastest_three_mass_gaits_fall_in_simulation(name, fall_s, strides):
-    """README, walking in the simulator: each robot's fastest slip-free gait (three-mass) falls
-    within 10 strides, its sole moment well over μN r̄."""
+def test_the_readme_fastest_gaits_fall_in_simulation(fastest, fall_s, strides, mz_ratio):
+    """README, walking in the simulator: each robot's fastest slip-free gait, by the three-mass
+    and by the multibody model, falls within 10 strides (`docs/results/FASTEST/fastest.yaml`),
+    the sole moment over μN r̄."""
     results = Path(__file__).parents[1] / "docs" / "results"
-    m = _walk(results / f"fastest_{name}" / "fastest.yaml")
+    m = _walk(results / fastest / "fastest.yaml")
     assert m["fell"] and m["strides_completed"] == strides
     assert m["fall_time_s"] == pytest.approx(fall_s, abs=0.05)
-    assert m["max_mz_ratio"] > 1.5
+    assert m["max_mz_ratio"] == pytest.approx(mz_ratio, abs=0.05)
 
 
 @pytest.mark.slow

@@ -70,6 +70,11 @@ for robot in romeo g1; do
   antislip simulate --config "$R/fastest_$robot/fastest.yaml" --set gait.steps=10 \
     --set planner.model=multibody --set gait.cycle=min --out "$R/sim_${robot}_fastest_multibody" \
     --quiet || true  # Romeo's is out of reach (a one-line error, exit 2)
+  # the fastest slip-free gait by the multibody model, and that gait simulated
+  antislip fastest --config "examples/$robot.yaml" --set planner.model=multibody \
+    --out "$R/fastest_${robot}_multibody" --quiet
+  antislip simulate --config "$R/fastest_${robot}_multibody/fastest.yaml" --set gait.steps=10 \
+    --out "$R/sim_${robot}_fastest_mbgait" --quiet
   # the example's steps at a 1 s cycle, planned with the multibody model
   antislip simulate --config "examples/$robot.yaml" --set gait.steps=10 --set gait.cycle=1.0 \
     --set planner.model=multibody --out "$R/sim_${robot}_slow" --quiet

@@ -792,6 +792,21 @@ class _LegChain:
             R = _turn(R, self.axes[i], q[i])
         return (p, R, origins, axes) if frames else (p, R)
 
+    def joint_frames(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Each joint's frame in H after its rotation, for joint angles ``q`` (6, N): six
+        (origin (3, N), rotation (3, 3, N)), hip first (the bodies the joints carry)."""
+        n = q.shape[1]
+        R = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, n))
+        p = np.zeros((3, n))
+        out = []
+        for i in range(6):
+            if i:
+                p = p + _apply(R, self.t_M[i])
+                R = _mul(R, self.R_M[i])
+            R = _turn(R, self.axes[i], q[i])
+            out.append((p, R))
+        return out
+
     @staticmethod
     def jacobian(p, origins, axes) -> np.ndarray:
         """(N, 6, 6) Jacobian of (position, rotation vector) in H: column i is
@@ -1167,13 +1182,50 @@ def link_motions(robot, base: np.ndarray, q: np.ndarray) -> list:
     :func:`antislip.multibody.whole_body`: mass centre (N, 3) and orientation (N, 3, 3) per
     body of the model reduced to the base and the legs (the locked joints' bodies, arms and
     head included, merged into their parents at ``robot.posture``: exact, since they do not
-    move). ``base``: (N, 3) base positions; ``q``: (N, 12) leg joints, left then right."""
+    move). ``base``: (N, 3) base positions; ``q``: (N, 12) leg joints, left then right.
+
+    The base keeps the walking posture's orientation; each leg's bodies come from its
+    :class:`_LegChain` (pinocchio's fixed placements and the joint rotations, all samples at
+    once), equal to pinocchio's own forward kinematics (``_link_motions_pinocchio``, tested).
+    """
+    from .multibody import Link, LinkMotion
+
+    ik = leg_ik_of(robot)
+    m = ik.model
+    base = np.asarray(base, dtype=float)
+    q = np.asarray(q, dtype=float)
+    n = len(base)
+    R_base = ik.legs["left"].R_wH @ m.jointPlacements[ik.joints["left"][0]].rotation.T
+    frames = {1: (base.T, np.broadcast_to(R_base[:, :, None], (3, 3, n)))}
+    for col, s in enumerate(SIDES):
+        leg = ik.legs[s]
+        t0 = base.T + leg.t_BH[:, None]
+        for j, (p, R) in zip(ik.joints[s], leg.joint_frames(q[:, 6 * col : 6 * col + 6].T)):
+            frames[j] = (t0 + leg.R_wH @ p, np.tensordot(leg.R_wH, R, axes=(1, 0)))
+    bodies = [j for j in range(1, m.njoints) if m.inertias[j].mass > 0]
+    if not set(bodies) <= set(frames):
+        return _link_motions_pinocchio(robot, base, q)
+    out = []
+    for j in bodies:
+        inertia = m.inertias[j]
+        lever = np.asarray(inertia.lever, dtype=float)
+        p, R = frames[j]
+        c = (p + _apply(R, lever)).T
+        link = Link(m.names[j], float(inertia.mass), lever, np.asarray(inertia.inertia))
+        R_n = np.ascontiguousarray(R.transpose(2, 0, 1))
+        out.append(LinkMotion(link, np.ascontiguousarray(c), R_n))
+    return out
+
+
+def _link_motions_pinocchio(robot, base: np.ndarray, q: np.ndarray) -> list:
+    """:func:`link_motions` by pinocchio's forward kinematics, sample by sample (the reference
+    the vectorised one is tested against, and its fallback for a tree it does not cover)."""
     import pinocchio as pin
 
     from .multibody import Link, LinkMotion
 
     ik = leg_ik_of(robot)
-    m, d = ik.model, ik.data
+    m, d = ik.model, ik.model.createData()
     bodies = [j for j in range(1, m.njoints) if m.inertias[j].mass > 0]
     n = len(base)
     c = np.empty((len(bodies), n, 3))
