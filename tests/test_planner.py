@@ -221,3 +221,43 @@ def test_a_1000_stride_walk_plans_within_the_cap():
     p = plan(cfg, case=1)
     assert p.t[-1] > 1000 * 0.5667
     assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)
+
+
+# The fast fixed point (planner._FAST) against the plain loop of earlier versions, run here as
+# the reference: the same plan to the fixed point's own tolerance, on every case and robot.
+FAST_COM_TOL = 1e-5  # m, CoM
+ROBOTS = {"table1": None, "romeo": "examples/romeo.yaml", "g1": "examples/g1.yaml"}
+
+
+def _reference_plan(cfg, case, monkeypatch):
+    import antislip.planner as planner
+
+    with monkeypatch.context() as m:
+        m.setattr(planner, "_FAST", False)
+        return plan(cfg, case=case)
+
+
+@pytest.mark.parametrize("robot", sorted(ROBOTS))
+def test_fast_plan_equals_the_plain_fixed_point(robot, monkeypatch):
+    from pathlib import Path
+
+    src = ROBOTS[robot]
+    root = Path(__file__).resolve().parents[1]
+    base = load_config(None if src is None else root / src)
+    cfg = base.with_overrides({"gait.cycle": plan(base, case=1).summary["cycle_s"]})
+    tol = cfg.planner.mpend_tol
+    for case in (1, 2, 3, 4):
+        try:
+            ref = _reference_plan(cfg, case, monkeypatch)
+        except InfeasibleGait as exc:  # e.g. Romeo's Case 4 leaves an ankle's range
+            with pytest.raises(InfeasibleGait) as fast_exc:
+                plan(cfg, case=case)
+            assert str(fast_exc.value) == str(exc), (robot, case)
+            continue
+        fast = plan(cfg, case=case)
+        assert np.max(np.abs(fast.com - ref.com)) <= FAST_COM_TOL, (robot, case)
+        assert np.max(np.abs(fast.mz_required - ref.mz_required)) <= tol, (robot, case)
+        assert np.max(np.abs(fast.mz_pend - ref.mz_pend)) <= tol, (robot, case)
+        if case in (1, 2):  # the friction swing: the limit at every sample
+            assert np.all(np.abs(fast.mz_required) <= fast.t_fcri + FRICTION_TOL), (robot, case)
+        assert fast.summary["mpend_iterations"] <= ref.summary["mpend_iterations"]

@@ -13,6 +13,7 @@ reference → preview control → new M_z^pend, until it changes less than ``pla
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -62,6 +63,15 @@ def config_for_case(cfg: Config, case: int | None) -> Config:
     if case not in CASES:
         raise ConfigError("--case", case, "must be 1, 2, 3 or 4")
     swing_x, comp = CASES[case]
+    if cfg.gait.swing_x == swing_x and cfg.gait.zmp_compensation == comp:
+        return cfg  # already the case's: no re-validation
+    return _case_config(cfg, swing_x, comp)
+
+
+@functools.lru_cache(maxsize=32)
+def _case_config(cfg: Config, swing_x: str, comp: bool) -> Config:
+    """``cfg.with_overrides`` of the case's two keys, cached (configs are frozen and hashable;
+    the validation of ``with_overrides`` is a tenth of a plan's time)."""
     return cfg.with_overrides({"gait.swing_x": swing_x, "gait.zmp_compensation": comp})
 
 
@@ -300,6 +310,25 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else 0.0
 
 
+#: ``False`` runs the fixed point of :func:`_three_mass_stage` as earlier versions did (every
+#: round re-tracks both axes; an uncompensated plan solves a swing in its first round too):
+#: the reference the tests compare the fast path against. Not a setting.
+_FAST = True
+
+
+def _pendulum_reference(cfg: Config, zmp_ref, pos, acc, offset) -> np.ndarray:
+    """(N, 2) pendulum ZMP reference for the preview: compensated for the legs (Eq. 31) with
+    ``gait.zmp_compensation``, plus the multibody ``offset``, m."""
+    r, g = cfg.robot, cfg.planner.gravity
+    if cfg.gait.zmp_compensation:
+        pend_ref = compensated_pendulum_zmp(
+            zmp_ref, r.m_pend, [r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g
+        )
+    else:
+        pend_ref = zmp_ref
+    return pend_ref if offset is None else pend_ref + offset
+
+
 def _three_mass_stage(
     cfg: Config,
     tl: Timeline,
@@ -324,18 +353,26 @@ def _three_mass_stage(
     friction = gait.swing_x == "friction"
     mz_sw = mz_init if mz_init is not None else [np.zeros(sw.n + 1) for sw in tl.swings]
     max_iter = pl.mpend_iterations if friction else 1
+    fixed_ref = not gait.zmp_compensation  # then the reference ignores the swing
+    st = pend_ref = zmp_pend = None
+    pos = acc = tf_all = info = None
     iterations, change = 0, float("inf")
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
-        pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
-        if gait.zmp_compensation:
-            pend_ref = compensated_pendulum_zmp(
-                zmp_ref, r.m_pend, [r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g
-            )
-        else:
-            pend_ref = zmp_ref
-        if offset is not None:
-            pend_ref = pend_ref + offset
-        st = preview_track(gains, pend_ref)  # (N, 4, 2)
+        if not (_FAST and fixed_ref and iterations == 1 and max_iter > 1):
+            # (the uncompensated first round only needs the preview's M_z^pend)
+            pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
+        if st is None or not _FAST:
+            pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
+            st = preview_track(gains, pend_ref)  # (N, 4, 2)
+        elif not fixed_ref:
+            # The swing's y, z and ÿ = 0 do not change between rounds, so neither does the
+            # reference's y: only x is tracked again (the check keeps this exact).
+            new_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
+            if np.array_equal(new_ref[:, 1], pend_ref[:, 1]):
+                st[:, :, 0] = preview_track(gains, new_ref[:, 0])
+            else:
+                st = preview_track(gains, new_ref)
+            pend_ref = new_ref
         zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
         new = []
         for sw in tl.swings:
@@ -345,6 +382,8 @@ def _three_mass_stage(
         if change < pl.mpend_tol:
             break  # the arrays of this round already satisfy the limit (margin >= change)
         mz_sw = new
+    if pos is None:  # converged in the skipped first round: its swing, as the plain loop's
+        pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
     if friction and change >= pl.mpend_tol:
         raise InfeasibleGait(
             "yaw friction (Eq. 24): M_z^pend fixed point did not converge",
