@@ -1,5 +1,8 @@
 """The whole planning pipeline: the issue's acceptance figures, each able to fail."""
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -223,41 +226,125 @@ def test_a_1000_stride_walk_plans_within_the_cap():
     assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)
 
 
-# The fast fixed point (planner._FAST) against the plain loop of earlier versions, run here as
-# the reference: the same plan to the fixed point's own tolerance, on every case and robot.
-FAST_COM_TOL = 1e-5  # m, CoM
+
+# The fast plan against today's plans. Two references: the plain fixed-point loop, still in
+# the planner behind ``planner._FAST`` (always runs), and the planner as it was before the fast
+# path (commit REFERENCE_COMMIT, checked out with ``git worktree`` and run in a subprocess;
+# skipped without git or without that commit). The same plan to the fixed point's own
+# tolerance, on every case and robot, and the friction limit at every sample.
+FAST_COM_TOL = 1e-5  # m, CoM (M_z: planner.mpend_tol)
+REFERENCE_COMMIT = "6f28863c537f8f5585620f3af7c520cf1887a81b"  # the planner before the fast path
+ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = {"table1": None, "romeo": "examples/romeo.yaml", "g1": "examples/g1.yaml"}
+FIELDS = ("com", "mz_required", "mz_pend", "t_fcri", "q")
+_PLAN_ALL = """
+import json, sys
+import numpy as np
+from antislip import AntislipError, load_config, plan
+src, out = (None if sys.argv[1] == "-" else sys.argv[1]), sys.argv[2]
+base = load_config(src)
+cfg = base.with_overrides({"gait.cycle": plan(base, case=1).summary["cycle_s"]})
+arrays, errors = {}, {}
+for case in (1, 2, 3, 4):
+    try:
+        p = plan(cfg, case=case)
+    except AntislipError as exc:
+        errors[case] = str(exc)
+        continue
+    for k in sys.argv[3].split(","):
+        arrays[f"{k}_{case}"] = getattr(p, k)
+np.savez(out + ".npz", **arrays)
+json.dump({"cycle_s": cfg.gait.cycle, "errors": errors}, open(out + ".json", "w"))
+"""
 
 
-def _reference_plan(cfg, case, monkeypatch):
-    import antislip.planner as planner
+def _plans_of(robot: str, out: Path, env: dict | None = None) -> tuple[dict, dict]:
+    """Cases 1-4 at the robot's minimum cycle, planned in a subprocess by the ``antislip`` that
+    ``env`` imports: (arrays by "field_case", {"cycle_s", "errors" by case})."""
+    import json
+    import subprocess
+    import sys
 
-    with monkeypatch.context() as m:
-        m.setattr(planner, "_FAST", False)
-        return plan(cfg, case=case)
+    src = ROBOTS[robot]
+    arg = "-" if src is None else str(ROOT / src)
+    cmd = [sys.executable, "-c", _PLAN_ALL, arg, str(out), ",".join(FIELDS)]
+    subprocess.run(cmd, check=True, env=env)
+    with np.load(str(out) + ".npz") as z:
+        arrays = dict(z)
+    return arrays, json.loads(Path(str(out) + ".json").read_text())
+
+
+def _assert_same_plans(robot: str, fast: tuple[dict, dict], ref: tuple[dict, dict], tol: float):
+    (fa, fm), (ra, rm) = fast, ref
+    assert fm["cycle_s"] == pytest.approx(rm["cycle_s"], abs=1e-12), robot
+    assert fm["errors"] == rm["errors"], robot  # e.g. Romeo's Case 4 leaves an ankle's range
+    for case in (1, 2, 3, 4):
+        if str(case) in rm["errors"]:
+            continue
+        a = {k: fa[f"{k}_{case}"] for k in FIELDS}
+        b = {k: ra[f"{k}_{case}"] for k in FIELDS}
+        assert np.max(np.abs(a["com"] - b["com"])) <= FAST_COM_TOL, (robot, case)
+        for k in ("mz_required", "mz_pend"):
+            assert np.max(np.abs(a[k] - b[k])) <= tol, (robot, case, k)
+        if case in (1, 2):  # the friction swing: |M_z| <= T_fcri at every sample
+            assert np.all(np.abs(a["mz_required"]) <= a["t_fcri"] + FRICTION_TOL), (robot, case)
 
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
 def test_fast_plan_equals_the_plain_fixed_point(robot, monkeypatch):
-    from pathlib import Path
+    import antislip.planner as planner
 
     src = ROBOTS[robot]
-    root = Path(__file__).resolve().parents[1]
-    base = load_config(None if src is None else root / src)
+    base = load_config(None if src is None else ROOT / src)
     cfg = base.with_overrides({"gait.cycle": plan(base, case=1).summary["cycle_s"]})
-    tol = cfg.planner.mpend_tol
     for case in (1, 2, 3, 4):
-        try:
-            ref = _reference_plan(cfg, case, monkeypatch)
-        except InfeasibleGait as exc:  # e.g. Romeo's Case 4 leaves an ankle's range
-            with pytest.raises(InfeasibleGait) as fast_exc:
-                plan(cfg, case=case)
-            assert str(fast_exc.value) == str(exc), (robot, case)
-            continue
+        with monkeypatch.context() as m:
+            m.setattr(planner, "_FAST", False)
+            try:
+                ref = plan(cfg, case=case)
+            except InfeasibleGait as exc:  # Romeo's Case 4 at Romeo's minimum cycle
+                m.undo()
+                with pytest.raises(InfeasibleGait, match=re.escape(str(exc))):
+                    plan(cfg, case=case)
+                continue
         fast = plan(cfg, case=case)
         assert np.max(np.abs(fast.com - ref.com)) <= FAST_COM_TOL, (robot, case)
-        assert np.max(np.abs(fast.mz_required - ref.mz_required)) <= tol, (robot, case)
-        assert np.max(np.abs(fast.mz_pend - ref.mz_pend)) <= tol, (robot, case)
-        if case in (1, 2):  # the friction swing: the limit at every sample
+        for k in ("mz_required", "mz_pend"):
+            d = np.max(np.abs(getattr(fast, k) - getattr(ref, k)))
+            assert d <= cfg.planner.mpend_tol, (robot, case, k)
+        if case in (1, 2):
             assert np.all(np.abs(fast.mz_required) <= fast.t_fcri + FRICTION_TOL), (robot, case)
-        assert fast.summary["mpend_iterations"] <= ref.summary["mpend_iterations"]
+        assert fast.summary["mpend_iterations"] == ref.summary["mpend_iterations"]
+
+
+@pytest.fixture(scope="module")
+def reference_checkout(tmp_path_factory):
+    """The source tree at REFERENCE_COMMIT (a detached ``git worktree``), removed afterwards."""
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    known = subprocess.run(
+        ["git", "-C", str(ROOT), "cat-file", "-e", REFERENCE_COMMIT + "^{commit}"],
+        capture_output=True,
+    )
+    if known.returncode != 0:
+        pytest.skip(f"reference commit {REFERENCE_COMMIT[:7]} not in this clone")
+    wt = tmp_path_factory.mktemp("reference") / "src-tree"
+    subprocess.run(
+        ["git", "-C", str(ROOT), "worktree", "add", "-q", "--detach", str(wt), REFERENCE_COMMIT],
+        check=True,
+    )
+    yield wt
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(wt)], check=False)
+
+
+@pytest.mark.parametrize("robot", sorted(ROBOTS))
+def test_fast_plan_equals_the_plans_before_it(robot, reference_checkout, tmp_path):
+    import os
+
+    env = {**os.environ, "PYTHONPATH": str(reference_checkout / "src")}
+    ref = _plans_of(robot, tmp_path / "ref", env)
+    fast = _plans_of(robot, tmp_path / "fast", {**os.environ, "PYTHONPATH": str(ROOT / "src")})
+    _assert_same_plans(robot, fast, ref, load_config().planner.mpend_tol)
