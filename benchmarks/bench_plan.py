@@ -1,11 +1,17 @@
 """Benchmark: the full default 6-step plan at 1 ms (swing, compensation, preview, IK).
 
 Prints the median wall time over repeated runs of Case 1 (with its M_z^pend fixed point) and
-Case 3 (a single pass). Preview gains are cached after the first call (``preview_gains`` is an
-lru_cache); the cold first call is printed too. If pydrake is installed (extra ``[bench]``), it
-also times Drake's ZmpPlanner on the same ZMP reference and compares the CoM trajectories.
+Case 3 (a single pass), with ``gait.cycle: min`` (the cycle search included) and at that cycle
+as a number (the plan alone), the multibody plans, and the per-sample cost of Case 1 at 6, 96
+and 384 strides (``--no-long`` skips the long walks). Preview gains are cached after the first
+call (``preview_gains`` is an lru_cache); the cold first call is printed too. If pydrake is
+installed (extra ``[bench]``), it also times Drake's ZmpPlanner on the same ZMP reference and
+compares the CoM trajectories.
 
-    python benchmarks/bench_plan.py [--repeat 30]
+    python benchmarks/bench_plan.py [--repeat 30] [--no-long]
+
+Run it with ``PYTHONPATH=<another checkout>/src`` to time another version of the planner with
+the same script (it uses only the public API).
 """
 
 from __future__ import annotations
@@ -102,7 +108,9 @@ def main() -> None:
     global _median_plan_time
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=30)
+    ap.add_argument("--no-long", action="store_true", help="skip the 96- and 384-stride walks")
     args = ap.parse_args()
+    print(f"antislip from {antislip.__file__}")
     cfg = antislip.load_config()
     preview_gains.cache_clear()
     t0 = time.perf_counter()
@@ -110,15 +118,15 @@ def main() -> None:
     cold = time.perf_counter() - t0
     print(f"samples: {p1.t.size} at {cfg.planner.dt * 1e3:g} ms, {len(p1.timeline.swings)} swings")
     print(f"case 1 cold (gains computed): {cold * 1e3:.1f} ms")
+    fixed = cfg.with_overrides({"gait.cycle": p1.summary["cycle_s"]})
     for case in (1, 3):
-        ts = _time(lambda c=case: antislip.plan(cfg, case=c), args.repeat)
-        med = statistics.median(ts)
-        if case == 1:
-            _median_plan_time = med
-            it = p1.summary["mpend_iterations"]
-            print(f"case 1 median: {med * 1e3:.1f} ms ({it} rounds of the M_z^pend fixed point)")
-        else:
-            print(f"case 3 median: {med * 1e3:.1f} ms (single pass)")
+        for label, c in (("cycle min", cfg), (f"cycle {p1.summary['cycle_s']:.4f} s", fixed)):
+            ts = _time(lambda c=c, k=case: antislip.plan(c, case=k), args.repeat)
+            med = statistics.median(ts)
+            if case == 1 and c is fixed:
+                _median_plan_time = med
+            what = f"{p1.summary['mpend_iterations']} rounds" if case == 1 else "single pass"
+            print(f"case {case} median, {label}: {med * 1e3:.1f} ms ({what})")
     # Multibody planning (issue target: <= 5x the three-mass plan), distributed robot at 0.7 s
     for dist in ("lumped", "distributed"):
         over = {"robot.mass_distribution": dist, "gait.cycle": 0.7}
@@ -132,7 +140,22 @@ def main() -> None:
             f"{tm * 1e3:.1f} ms ({len(pm.summary['multibody_rounds'])} rounds), "
             f"ratio {tm / t3:.1f}x"
         )
+    bench_strides(p1.summary["cycle_s"], (6,) if args.no_long else (6, 96, 384), args.repeat)
     bench_drake(p1)
+
+
+def bench_strides(cycle_s: float, strides: tuple[int, ...], repeat: int) -> None:
+    """Case 1 at a numeric cycle (no cycle search): median time per plan sample, µs."""
+    for n in strides:
+        cfg = antislip.load_config(overrides={"gait.steps": n, "gait.cycle": cycle_s})
+        p = antislip.plan(cfg, case=1)  # warm-up (and the sample count)
+        reps = max(3, repeat // max(1, n // 6)) if n > 6 else repeat
+        med = statistics.median(_time(lambda c=cfg: antislip.plan(c, case=1), reps))
+        print(
+            f"{n} strides, cycle {cycle_s:.4f} s, case 1: {p.t.size} samples, median "
+            f"{med * 1e3:.1f} ms, {med / p.t.size * 1e6:.2f} µs/sample "
+            f"({p.summary['mpend_iterations']} rounds)"
+        )
 
 
 if __name__ == "__main__":

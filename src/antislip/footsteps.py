@@ -141,9 +141,9 @@ def build_timeline(
     start = np.array([[0.0, half_w, ankle_height], [0.0, -half_w, ankle_height]])
     for leg in (0, 1):
         ankles[leg] = start[leg]
-        for sw in swings:
-            if sw.leg == leg:
-                ankles[leg, sw.k0 + sw.n :] = sw.p_to
+        lands = [sw for sw in swings if sw.leg == leg]
+        for sw, nxt in zip(lands, lands[1:] + [None]):  # each foothold until the next one
+            ankles[leg, sw.k0 + sw.n : None if nxt is None else nxt.k0 + nxt.n] = sw.p_to
     return Timeline(
         t=t,
         dt=dt,

@@ -226,6 +226,8 @@ def range_violation(
 ) -> tuple[int, int, float] | None:
     """The sample, joint and bound of the joint angle farthest outside ``[lower, upper]``
     (by more than ``tol``, rad), or ``None`` when every angle of ``q`` (N, J) is inside."""
+    if np.all(q.max(axis=0) - upper <= tol) and np.all(lower - q.min(axis=0) <= tol):
+        return None  # (column extremes first: no (N, J) temporaries on a long walk)
     over = np.maximum(q - upper, lower - q)  # > 0 outside the range
     k, j = np.unravel_index(int(np.argmax(over)), over.shape)
     if over[k, j] <= tol:

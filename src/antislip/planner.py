@@ -411,6 +411,11 @@ def _three_mass_stage(
     }
 
 
+#: Samples per call of the analytic leg IK: its two dozen (N,) temporaries then stay in cache
+#: (a 384-stride walk's IK ran 5x slower in one piece).
+_IK_CHUNK = 4096
+
+
 def _hip_and_joints(
     cfg: Config, tl: Timeline, com: np.ndarray, pos: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -432,16 +437,18 @@ def _hip_and_joints(
     q = np.empty((tl.t.size, 12))
     for leg, (sign, name) in enumerate(((1.0, "left"), (-1.0, "right"))):
         hip = pelvis + np.array([0.0, sign * geo.hip_width / 2, 0.0])
-        q[:, 6 * leg : 6 * leg + 6] = leg_ik(
-            hip,
-            np.eye(3),
-            pos[leg],
-            np.eye(3),
-            geo.thigh_length,
-            geo.shank_length,
-            t_s=tl.t,
-            leg=name,
-        )
+        for k in range(0, tl.t.size, _IK_CHUNK):  # per sample: the chunks change no value
+            c = slice(k, k + _IK_CHUNK)
+            q[c, 6 * leg : 6 * leg + 6] = leg_ik(
+                hip[c],
+                np.eye(3),
+                pos[leg, c],
+                np.eye(3),
+                geo.thigh_length,
+                geo.shank_length,
+                t_s=tl.t[c],
+                leg=name,
+            )
     _check_joint_ranges(cfg, tl.t, q)
     return pelvis, q
 
