@@ -8,6 +8,10 @@ The friction-constrained swing (Eq. 24) needs the pendulum's yaw moment M_z^pend
 depends on the CoM motion, which depends (through the compensated ZMP, Sec. 4.1) on the swing.
 The planner solves this fixed point by iteration: swing with the last M_z^pend → compensated
 reference → preview control → new M_z^pend, until it changes less than ``planner.mpend_tol``.
+Each round after the first re-tracks only the reference's x (the swing's y, z and ÿ = 0 do not
+move between rounds, so neither does its y); without compensation the reference ignores the
+swing, so it is tracked once. Neither changes a value: ``_FAST = False`` runs the plain loop
+the tests compare against. The IK runs once, after the fixed point.
 """
 
 from __future__ import annotations
@@ -347,6 +351,13 @@ def _three_mass_stage(
     ``scale`` shrinks each swing's acceleration bounds (multibody yaw correction); ``offset`` is
     added to the pendulum reference (multibody ZMP correction); ``mz_init`` warm-starts the
     fixed point with the previous round's M_z^pend.
+
+    Round k solves every swing for the input M_z^pend_k, tracks the reference and computes
+    M_z^pend_{k+1}; it stops when max |M_z^pend_{k+1} − M_z^pend_k| < ``planner.mpend_tol`` and
+    returns round k's arrays (planned with a margin of that tolerance, so the limit holds for
+    the M_z^pend they produce). The reference's y is the same in every round (checked), so
+    rounds after the first track x alone; an uncompensated reference is tracked once, and its
+    first round (whose swing nothing reads) solves no swing.
     """
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity

@@ -174,19 +174,16 @@ def _schur(gains: PreviewGains):
 def _block_response(T: np.ndarray, i: int, size: int, x: np.ndarray) -> np.ndarray:
     """States of s(k+1) = T_b s(k) + e(k) for inputs x = [s(0); e(0..n−2)], shape (size, n, k).
 
-    1x1: 1/(1 − λz⁻¹); 2x2: adj(I − T_b z⁻¹)/det(I − T_b z⁻¹), second-order real IIR filters:
-    the numerators adj(·) x (FIR, two taps) are applied first, so that one all-pole filter
-    1/det(·) runs over both states at once.
+    1x1: 1/(1 − λz⁻¹); 2x2: adj(I − T_b z⁻¹)/det(I − T_b z⁻¹), second-order real IIR filters.
     """
     f = scipy.signal.lfilter
     if size == 1:
         return f([1.0], [1.0, -T[i, i]], x, axis=1)
     b11, b12, b21, b22 = T[i, i], T[i, i + 1], T[i + 1, i], T[i + 1, i + 1]
     den = [1.0, -(b11 + b22), b11 * b22 - b12 * b21]
-    u = x.copy()  # adj(I − T_b z⁻¹) x = [[1 − b22 z⁻¹, b12 z⁻¹], [b21 z⁻¹, 1 − b11 z⁻¹]] x
-    u[0, 1:] += -b22 * x[0, :-1] + b12 * x[1, :-1]
-    u[1, 1:] += b21 * x[0, :-1] - b11 * x[1, :-1]
-    return f([1.0], den, u, axis=1)
+    s1 = f([1.0, -b22], den, x[0], axis=0) + f([0.0, b12], den, x[1], axis=0)
+    s2 = f([0.0, b21], den, x[0], axis=0) + f([1.0, -b11], den, x[1], axis=0)
+    return np.stack([s1, s2])
 
 
 def preview_track(
