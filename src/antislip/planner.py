@@ -8,11 +8,16 @@ The friction-constrained swing (Eq. 24) needs the pendulum's yaw moment M_z^pend
 depends on the CoM motion, which depends (through the compensated ZMP, Sec. 4.1) on the swing.
 The planner solves this fixed point by iteration: swing with the last M_z^pend → compensated
 reference → preview control → new M_z^pend, until it changes less than ``planner.mpend_tol``.
+Each round after the first re-tracks only the reference's x (the swing's y, z and ÿ = 0 do not
+move between rounds, so neither does its y); without compensation the reference ignores the
+swing, so it is tracked once. Neither changes a value: ``_FAST = False`` runs the plain loop
+the tests compare against. The IK runs once, after the fixed point.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -62,6 +67,15 @@ def config_for_case(cfg: Config, case: int | None) -> Config:
     if case not in CASES:
         raise ConfigError("--case", case, "must be 1, 2, 3 or 4")
     swing_x, comp = CASES[case]
+    if cfg.gait.swing_x == swing_x and cfg.gait.zmp_compensation == comp:
+        return cfg  # already the case's: no re-validation
+    return _case_config(cfg, swing_x, comp)
+
+
+@functools.lru_cache(maxsize=32)
+def _case_config(cfg: Config, swing_x: str, comp: bool) -> Config:
+    """``cfg.with_overrides`` of the case's two keys, cached (configs are frozen and hashable;
+    the validation of ``with_overrides`` is a tenth of a plan's time)."""
     return cfg.with_overrides({"gait.swing_x": swing_x, "gait.zmp_compensation": comp})
 
 
@@ -300,6 +314,25 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else 0.0
 
 
+#: ``False`` runs the fixed point of :func:`_three_mass_stage` as earlier versions did (every
+#: round re-tracks both axes; an uncompensated plan solves a swing in its first round too):
+#: the reference the tests compare the fast path against. Not a setting.
+_FAST = True
+
+
+def _pendulum_reference(cfg: Config, zmp_ref, pos, acc, offset) -> np.ndarray:
+    """(N, 2) pendulum ZMP reference for the preview: compensated for the legs (Eq. 31) with
+    ``gait.zmp_compensation``, plus the multibody ``offset``, m."""
+    r, g = cfg.robot, cfg.planner.gravity
+    if cfg.gait.zmp_compensation:
+        pend_ref = compensated_pendulum_zmp(
+            zmp_ref, r.m_pend, [r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g
+        )
+    else:
+        pend_ref = zmp_ref
+    return pend_ref if offset is None else pend_ref + offset
+
+
 def _three_mass_stage(
     cfg: Config,
     tl: Timeline,
@@ -318,24 +351,39 @@ def _three_mass_stage(
     ``scale`` shrinks each swing's acceleration bounds (multibody yaw correction); ``offset`` is
     added to the pendulum reference (multibody ZMP correction); ``mz_init`` warm-starts the
     fixed point with the previous round's M_z^pend.
+
+    Round k solves every swing for the input M_z^pend_k, tracks the reference and computes
+    M_z^pend_{k+1}; it stops when max |M_z^pend_{k+1} − M_z^pend_k| < ``planner.mpend_tol`` and
+    returns round k's arrays (planned with a margin of that tolerance, so the limit holds for
+    the M_z^pend they produce). The reference's y is the same in every round (checked), so
+    rounds after the first track x alone; an uncompensated reference is tracked once, and its
+    first round (whose swing nothing reads) solves no swing.
     """
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity
     friction = gait.swing_x == "friction"
     mz_sw = mz_init if mz_init is not None else [np.zeros(sw.n + 1) for sw in tl.swings]
     max_iter = pl.mpend_iterations if friction else 1
+    fixed_ref = not gait.zmp_compensation  # then the reference ignores the swing
+    st = pend_ref = zmp_pend = None
+    pos = acc = tf_all = info = None
     iterations, change = 0, float("inf")
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
-        pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
-        if gait.zmp_compensation:
-            pend_ref = compensated_pendulum_zmp(
-                zmp_ref, r.m_pend, [r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g
-            )
-        else:
-            pend_ref = zmp_ref
-        if offset is not None:
-            pend_ref = pend_ref + offset
-        st = preview_track(gains, pend_ref)  # (N, 4, 2)
+        if not (_FAST and fixed_ref and iterations == 1 and max_iter > 1):
+            # (the uncompensated first round only needs the preview's M_z^pend)
+            pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
+        if st is None or not _FAST:
+            pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
+            st = preview_track(gains, pend_ref)  # (N, 4, 2)
+        elif not fixed_ref:
+            # The swing's y, z and ÿ = 0 do not change between rounds, so neither does the
+            # reference's y: only x is tracked again (the check keeps this exact).
+            new_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
+            if np.array_equal(new_ref[:, 1], pend_ref[:, 1]):
+                st[:, :, 0] = preview_track(gains, new_ref[:, 0])
+            else:
+                st = preview_track(gains, new_ref)
+            pend_ref = new_ref
         zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
         new = []
         for sw in tl.swings:
@@ -345,6 +393,8 @@ def _three_mass_stage(
         if change < pl.mpend_tol:
             break  # the arrays of this round already satisfy the limit (margin >= change)
         mz_sw = new
+    if pos is None:  # converged in the skipped first round: its swing, as the plain loop's
+        pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
     if friction and change >= pl.mpend_tol:
         raise InfeasibleGait(
             "yaw friction (Eq. 24): M_z^pend fixed point did not converge",
@@ -372,6 +422,11 @@ def _three_mass_stage(
     }
 
 
+#: Samples per call of the analytic leg IK: its two dozen (N,) temporaries then stay in cache
+#: (a 384-stride walk's IK ran 5x slower in one piece).
+_IK_CHUNK = 4096
+
+
 def _hip_and_joints(
     cfg: Config, tl: Timeline, com: np.ndarray, pos: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -393,16 +448,18 @@ def _hip_and_joints(
     q = np.empty((tl.t.size, 12))
     for leg, (sign, name) in enumerate(((1.0, "left"), (-1.0, "right"))):
         hip = pelvis + np.array([0.0, sign * geo.hip_width / 2, 0.0])
-        q[:, 6 * leg : 6 * leg + 6] = leg_ik(
-            hip,
-            np.eye(3),
-            pos[leg],
-            np.eye(3),
-            geo.thigh_length,
-            geo.shank_length,
-            t_s=tl.t,
-            leg=name,
-        )
+        for k in range(0, tl.t.size, _IK_CHUNK):  # per sample: the chunks change no value
+            c = slice(k, k + _IK_CHUNK)
+            q[c, 6 * leg : 6 * leg + 6] = leg_ik(
+                hip[c],
+                np.eye(3),
+                pos[leg, c],
+                np.eye(3),
+                geo.thigh_length,
+                geo.shank_length,
+                t_s=tl.t[c],
+                leg=name,
+            )
     _check_joint_ranges(cfg, tl.t, q)
     return pelvis, q
 
