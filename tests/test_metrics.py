@@ -195,13 +195,17 @@ def test_rect_margin_inside_edge_outside():
     np.testing.assert_allclose(rect_margin(pts, HX, HY), expected, atol=MARGIN_TOL_M)
 
 
-@settings(max_examples=200, deadline=None)
-@given(
+#: a point (x, y) and a rectangle's half-lengths (hx, hy), m
+POINT_AND_RECT = given(
     st.floats(-0.5, 0.5),
     st.floats(-0.5, 0.5),
     st.floats(0.01, 0.3),
     st.floats(0.01, 0.3),
 )
+
+
+@settings(max_examples=200, deadline=None)
+@POINT_AND_RECT
 def test_rect_margin_property(x, y, hx, hy):
     m = float(rect_margin(np.array([[x, y]]), hx, hy)[0])
     # independent: distance to the nearest point of the rectangle (outside), or to the
@@ -402,12 +406,7 @@ def test_metrics_module_does_not_import_mujoco():
 
 
 @settings(max_examples=200, deadline=None)
-@given(
-    st.floats(-0.5, 0.5),
-    st.floats(-0.5, 0.5),
-    st.floats(0.01, 0.3),
-    st.floats(0.01, 0.3),
-)
+@POINT_AND_RECT
 def test_polygon_margin_of_a_rectangle_is_rect_margin(x, y, hx, hy):
     """The polygon margin the simulator uses for any sole equals the rectangle's closed form."""
     poly = covered_polygon(2 * hx, 2 * hy)
