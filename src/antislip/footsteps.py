@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Swing", "Timeline", "build_timeline", "LEFT", "RIGHT", "DOUBLE"]
+__all__ = ["Swing", "Timeline", "build_timeline", "move_footholds", "LEFT", "RIGHT", "DOUBLE"]
 
 DOUBLE, LEFT, RIGHT = 0, 1, 2  # values of the ``support`` array
 
@@ -114,21 +114,21 @@ def build_timeline(
         p_to = np.array([min(i, steps) * step_length, feet[leg, 1], ankle_height])
         swings.append(Swing(leg, k, n_ss, p_from, p_to, feet[sup].copy()))
         segments.append((k, k + n_ss, LEFT if sup == 0 else RIGHT))
-        knots.append(((k + n_ss) * dt, feet[sup, 0], feet[sup, 1]))
+        knots.append(((k + n_ss) * dt, 0.0, 0.0))  # the support foot (_knot_xy below)
         feet[leg] = p_to
         k += n_ss
         if i < n_swings:
             segments.append((k, k + n_ds, DOUBLE))
             k += n_ds
-            nxt = feet[leg]  # next support = the foot just landed
-            knots.append((k * dt, nxt[0], nxt[1]))
-    mid = feet.mean(axis=0)
+            knots.append((k * dt, 0.0, 0.0))  # the foot just landed, the next support
     segments.append((k, k + n_final + n_end + 1, DOUBLE))
     k += n_final
-    knots.append((k * dt, mid[0], mid[1]))
+    knots.append((k * dt, 0.0, 0.0))  # the midpoint of the last footholds
     k += n_end
-    knots.append((k * dt, mid[0], mid[1]))
+    knots.append((k * dt, 0.0, 0.0))
     n = k + 1
+    knots_a = np.array(knots)
+    knots_a[3:, 1:] = _knot_xy(swings)
     t = np.arange(n) * dt
     support = np.zeros(n, dtype=np.int8)
     for k0, k1, s in segments:
@@ -136,21 +136,75 @@ def build_timeline(
     # Touch-down samples belong to double support (both feet on the floor).
     for sw in swings:
         support[sw.k0 + sw.n] = DOUBLE if sw.k0 + sw.n < n else support[-1]
-    # Static ankle tracks: each foot holds its foothold, jumping at touch-down (swings fill in).
-    ankles = np.empty((2, n, 3))
     start = np.array([[0.0, half_w, ankle_height], [0.0, -half_w, ankle_height]])
-    for leg in (0, 1):
-        ankles[leg] = start[leg]
-        lands = [sw for sw in swings if sw.leg == leg]
-        for sw, nxt in zip(lands, lands[1:] + [None]):  # each foothold until the next one
-            ankles[leg, sw.k0 + sw.n : None if nxt is None else nxt.k0 + nxt.n] = sw.p_to
     return Timeline(
         t=t,
         dt=dt,
         support=support,
         swings=tuple(swings),
-        p_world_ankle_static=ankles,
-        zmp_knots=np.array(knots),
+        p_world_ankle_static=_static_tracks(swings, start, n),
+        zmp_knots=knots_a,
         t_ss=n_ss * dt,
         t_ds=n_ds * dt,
+    )
+
+
+def _knot_xy(swings) -> np.ndarray:
+    """(2·len(swings) + 1, 2) positions of the ZMP knots after the weight shift: per swing
+    the support foot at its touch-down and (but after the last) the foot just landed at the
+    end of the double support; then the midpoint of the last footholds, twice."""
+    xy = []
+    for i, sw in enumerate(swings):
+        xy.append(sw.p_support[:2])
+        if i < len(swings) - 1:
+            xy.append(sw.p_to[:2])
+    last = swings[-1]
+    mid = 0.5 * (last.p_to[:2] + last.p_support[:2])
+    return np.array([*xy, mid, mid])
+
+
+def _static_tracks(swings, start: np.ndarray, n: int) -> np.ndarray:
+    """(2, n, 3) ankle tracks assuming feet move only in swings: each foot holds its foothold
+    from its touch-down until its next one (the swings are filled in by the planner), m."""
+    ankles = np.empty((2, n, 3))
+    for leg in (0, 1):
+        ankles[leg] = start[leg]
+        lands = [sw for sw in swings if sw.leg == leg]
+        for sw, nxt in zip(lands, lands[1:] + [None]):  # each foothold until the next one
+            ankles[leg, sw.k0 + sw.n : None if nxt is None else nxt.k0 + nxt.n] = sw.p_to
+    return ankles
+
+
+def move_footholds(tl: Timeline, first: int, p_world_xy: np.ndarray) -> Timeline:
+    """``tl`` with swings ``first``, ``first + 1``, … landing at the rows of ``p_world_xy``
+    ((m, 2), m) and every later foothold moved by the last row's change (the rest of the walk
+    translated with it). Each swing's lift-off and support positions follow; timing, heights
+    and the support phases are unchanged. The ZMP knots and static tracks are rebuilt."""
+    xy = np.atleast_2d(np.asarray(p_world_xy, dtype=float))
+    start = tl.p_world_ankle_static[:, 0].copy()
+    feet = start.copy()
+    swings = []
+    delta = np.zeros(3)
+    for i, sw in enumerate(tl.swings):
+        if i >= first:
+            if i - first < xy.shape[0]:
+                delta = np.array([*(xy[i - first] - sw.p_to[:2]), 0.0])
+            p_to = sw.p_to + delta
+        else:
+            p_to = sw.p_to
+        swings.append(
+            Swing(sw.leg, sw.k0, sw.n, feet[sw.leg].copy(), p_to, feet[1 - sw.leg].copy())
+        )
+        feet[sw.leg] = p_to
+    knots = tl.zmp_knots.copy()
+    knots[3:, 1:] = _knot_xy(swings)
+    return Timeline(
+        t=tl.t,
+        dt=tl.dt,
+        support=tl.support,
+        swings=tuple(swings),
+        p_world_ankle_static=_static_tracks(swings, start, tl.t.size),
+        zmp_knots=knots,
+        t_ss=tl.t_ss,
+        t_ds=tl.t_ds,
     )

@@ -55,6 +55,7 @@ __all__ = [
     "swing_z",
     "landing_samples",
     "acceleration_bounds",
+    "least_acceleration_x",
 ]
 
 
@@ -368,11 +369,111 @@ def acceleration_bounds(
         t_fcri_nm: (n,) threshold moment, N*m.
         mz_pend_nm: (n,) pendulum yaw moment about the support ankle, N*m.
         m_swg: swing mass, kg.
-        dy: Δy = y_swg − y_sup, m (non-zero).
+        dy: Δy = y_swg − y_sup, m (non-zero): a number, or (n,) per sample (a swing that
+            also moves sideways; one sign throughout).
 
     Returns:
         (a_up, a_dn), each (n,), m/s².
     """
-    s = 1.0 if dy > 0 else -1.0
-    k = m_swg * abs(dy)
+    if np.ndim(dy) == 0:
+        s = 1.0 if dy > 0 else -1.0
+        k = m_swg * abs(dy)
+    else:
+        dy = np.asarray(dy, dtype=float)
+        s, k = np.sign(dy), m_swg * np.abs(dy)
     return (t_fcri_nm + s * mz_pend_nm) / k, (t_fcri_nm - s * mz_pend_nm) / k
+
+
+def least_acceleration_x(
+    a_up: np.ndarray, a_dn: np.ndarray, v0_m_s: float, distance_m: float, dt: float
+) -> SwingX:
+    """The swing of least Σ ẍ² within the bounds, from speed ``v0_m_s`` to rest after
+    travelling ``distance_m`` in the n intervals (a swing re-timed in the air, by the replan).
+
+    The zero-order-hold accelerations u_j solve min ½ Σ u_j² subject to −a_dn ≤ u ≤ a_up,
+    v0 + dt Σ u_j = 0 and v0 T + dt² Σ u_j (n − j − ½) = D. Its optimum is the clipped line
+    u_j = clip(λ₁ + λ₂ (n − j − ½), −a_dn,j, a_up,j) (the bounds' projection); the two
+    multipliers come from Newton's method on the concave dual, with backtracking.
+
+    Raises:
+        InfeasibleGait: no motion within the bounds lands at D at rest in the time left.
+    """
+    a_up = np.asarray(a_up, dtype=float)
+    a_dn = np.asarray(a_dn, dtype=float)
+    _check_bounds(a_up[None, :], a_dn[None, :])
+    n = a_up.size
+    w = n - np.arange(n) - 0.5
+    b = np.array([-v0_m_s / dt, (distance_m - v0_m_s * n * dt) / (dt * dt)])
+    basis = np.stack([np.ones(n), w])
+    scale = np.array([1.0, 1.0 / n])  # λ₂ acts on weights up to n: balance the two
+
+    def dual(lam):  # Σ H(s_j) − λ·b, H' = clip
+        s = lam @ basis
+        h = np.where(
+            s > a_up,
+            a_up * s - 0.5 * a_up**2,
+            np.where(s < -a_dn, -a_dn * s - 0.5 * a_dn**2, 0.5 * s * s),
+        )
+        return float(h.sum() - lam @ b)
+
+    G = basis @ basis.T
+    lam = np.linalg.solve(G, b)  # the unconstrained optimum: right when no bound is active
+    f = None
+    tol = 1e-13 * max(1.0, float(np.abs(b).max()))
+    for _ in range(100):
+        s = lam @ basis
+        u = np.minimum(np.maximum(s, -a_dn), a_up)
+        grad = basis @ u - b
+        if float(np.abs(grad).max()) <= tol:
+            break
+        free = (s > -a_dn) & (s < a_up)
+        H = (basis[:, free] @ basis[:, free].T) + 1e-12 * np.diag(1.0 / scale**2)
+        step = -np.linalg.solve(H, grad)
+        if f is None:
+            f = dual(lam)
+        t = 1.0
+        while t > 1e-12:  # backtracking on the dual (a full step is taken almost always)
+            cand = lam + t * step
+            fc = dual(cand)
+            if fc <= f - 1e-4 * t * float(grad @ -step):
+                break
+            t *= 0.5
+        if t <= 1e-12:
+            break
+        lam, f = cand, fc
+    u = np.minimum(np.maximum(lam @ basis, -a_dn), a_up)
+    v = np.concatenate([[v0_m_s], v0_m_s + np.cumsum(u) * dt])
+    x = np.concatenate([[0.0], np.cumsum(v[:-1] * dt + 0.5 * u * dt * dt)])
+    err = max(abs(x[-1] - distance_m), abs(v[-1]) * dt)
+    if err > 1e-9 * max(1.0, abs(distance_m)):
+        # the farthest / nearest landing at rest: bang-bang, the early samples at a_up / −a_dn
+        cum = np.cumsum(a_up + a_dn)
+        reach = []
+        for first, rest, need in (
+            (a_up, -a_dn, -v0_m_s / dt + a_dn.sum()),
+            (-a_dn, a_up, a_up.sum() + v0_m_s / dt),
+        ):
+            if need < 0 or need > cum[-1]:
+                reach.append(float("nan"))
+                continue
+            j = min(int(np.searchsorted(cum, need)), n - 1)
+            ub = rest.copy()
+            ub[:j] = first[:j]
+            ub[j] += (need - (cum[j - 1] if j else 0.0)) * (1.0 if first is a_up else -1.0)
+            reach.append(float(v0_m_s * n * dt + dt * dt * ub @ w))
+        far, near = reach
+        if not np.isfinite(far):
+            bound, what = far, "it cannot come to rest within the bounds"
+        elif distance_m > far:
+            bound, what = far, f"it lands at rest {far:.4f} m ahead at most"
+        else:
+            bound, what = near, f"it lands at rest {near:.4f} m ahead at least"
+        raise InfeasibleGait(
+            "yaw friction (Eq. 24): the travel of the swing in the air",
+            float(distance_m),
+            bound,
+            "m",
+            f"{n * dt:.3f} s left at {v0_m_s:.3f} m/s: {what}",
+        )
+    x[-1], v[-1] = distance_m, 0.0
+    return SwingX(x=x, v=v, a=np.concatenate([u, [0.0]]))

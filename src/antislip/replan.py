@@ -1,0 +1,612 @@
+"""Replanning from the measured state (beyond the paper).
+
+``replan(plan, t, state, footholds=None)`` gives the rest of a planned walk, from sample t on,
+starting from a measured CoM state, optionally with new footholds for the next swings. It keeps
+each guarantee of :func:`antislip.plan`: the support foot's yaw moment within T_fcri at every
+sample (Eq. 24), every swing landing on its foothold at rest, and the pendulum's ZMP reference
+compensated for the legs (Eq. 31).
+
+The plan is corrected, not planned again. Every change is a change δp(t) of the pendulum's
+ZMP reference:
+
+- Moved footholds change the whole-robot reference δr (its knots move with the feet). The
+  swings that travel a new distance are re-solved. Eq. 31 is linear in the reference and in the
+  legs' positions and accelerations, so
+
+      δp = δr (1 + Σᵢ mᵢ(g + z̈ᵢ)/(m_pend g)) + Σᵢ mᵢ [zᵢ δẍᵢ − (g + z̈ᵢ) δxᵢ] / (m_pend g).
+
+  Likewise for y; i runs over both legs.
+- The measured DCM error δξ₀ = δc₀ + δċ₀/ω (ω = √(g/z_c)) gets a decaying offset of the
+  reference, δp_ξ(t) = p₀ e^{−k t}. This is the DCM law p = p_ref + (1 + k/ω) δξ, whose error
+  decays as e^{−kt} (Englsberger, Ott & Albu-Schäffer 2015), planned ahead rather than fed back.
+  p₀ is whatever makes the corrected motion bounded.
+
+The CoM's correction is the linear inverted pendulum's exact answer to δp = δp_feet + δp_ξ, and
+it is bounded. The DCM runs backward from the end,
+
+    δξ(t) = ω ∫_t^∞ e^{−ω(s−t)} δp(s) ds,
+
+and p₀ is chosen so that δξ(t₀) is the measured error. The CoM then runs forward from the
+measured position, δċ = ω(δξ − δc), with δc̈ = ω²(δc − δp). Both are first-order recursions,
+exact for δp linear between samples (:func:`scipy.signal.lfilter`). So the corrected pendulum ZMP
+is the plan's plus δp, and the corrected motion starts at the measured position and velocity.
+
+The plan's own CoM comes from the preview controller (Eq. 33). The correction is added to it
+unchanged, so replanning from the planned state gives back the plan exactly.
+
+Yaw friction: the pendulum's yaw moment about each support ankle changes with the CoM. Any swing
+whose planned acceleration leaves the bounds of Eq. 24 is re-solved (bang-coast-bang), and so
+is any swing whose travel changed. A swing that moves sideways (a moved foothold's y) follows
+the quartic of :func:`antislip.swing.quartic_x`. Its moment m (x − x_O) ÿ, and the Δy(t) it
+changes, enter the bounds. As in :func:`antislip.plan`, this is a fixed point, iterated until
+M_z^pend changes less than ``planner.mpend_tol``. A swing already in the air at t keeps its
+motion; its moment is checked against the limit.
+
+A multibody plan (``planner.model: multibody``) keeps its whole-body corrections. These are the
+offset in its pendulum reference, and the differences between its whole-body ZMP and yaw moment
+and the three-mass ones; they are carried over unchanged. The change itself is computed with the
+three-mass model.
+
+``horizon`` swings limit the returned samples and the swings solved (the control-rate use); the
+rest of the walk beyond them is assumed translated with the last foothold's change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import scipy.signal
+
+from .errors import ConfigError, InfeasibleGait
+from .footsteps import DOUBLE, Timeline, move_footholds
+from .limits import sole_polygon
+from .lipm import mz_pend
+from .planner import GaitPlan, _hip_and_joints
+from .swing import (
+    acceleration_bounds,
+    bang_coast_bang_batch,
+    landing_samples,
+    least_acceleration_x,
+    quartic_x,
+)
+from .three_mass import point_mass_moment, zmp_of_point_masses
+from .zmp import reference_zmp
+
+__all__ = ["CoMState", "replan"]
+
+#: Default rate k at which the replan's ZMP offset returns the measured DCM error to the plan,
+#: 1/s (δξ decays as e^{−kt}; the offset starts at (1 + k/ω) δξ₀).
+DCM_GAIN_PER_S = 3.0
+
+
+@dataclass(frozen=True)
+class CoMState:
+    """A measured state of the pendulum's CoM, in the plan's world frame.
+
+    Attributes:
+        p_world_com: (2,) or (3,) position, m (z is the pendulum's constant height; ignored).
+        v_world_com: (2,) or (3,) velocity, m/s.
+    """
+
+    p_world_com: np.ndarray
+    v_world_com: np.ndarray
+
+    @classmethod
+    def from_dcm(cls, plan: GaitPlan, t: float, xi_world: np.ndarray) -> CoMState:
+        """The state with the plan's CoM position at t and the given DCM ξ = c + ċ/ω, m."""
+        k = _sample(plan, t)
+        omega = _omega(plan)
+        c = plan.com[k, :2]
+        return cls(c.copy(), omega * (np.asarray(xi_world, dtype=float)[:2] - c))
+
+
+def _omega(plan: GaitPlan) -> float:
+    return math.sqrt(plan.config.planner.gravity / plan.config.robot.com_height)
+
+
+def _sample(plan: GaitPlan, t: float) -> int:
+    t0, t1 = float(plan.t[0]), float(plan.t[-1])
+    if not (isinstance(t, (int, float, np.floating)) and math.isfinite(t) and t0 <= t <= t1):
+        raise ConfigError("t", t, f"must be a time within the plan, {t0:g} to {t1:g} s")
+    return int(round((t - t0) / plan.dt))
+
+
+def _vec2(name: str, v: Any) -> np.ndarray:
+    a = np.asarray(v, dtype=float).ravel()
+    if a.size not in (2, 3) or not np.all(np.isfinite(a)):
+        raise ConfigError(name, v, "must be 2 or 3 finite numbers (x, y[, z]) in m or m/s")
+    return a[:2]
+
+
+def _backward_dcm(p: np.ndarray, end: np.ndarray, a: float, b0: float, b1: float) -> np.ndarray:
+    """ξ_j = e^{−ωdt} ξ_{j+1} + b0 p_j + b1 p_{j+1} over the rows of p (L, k), ξ_{L−1} from
+    the tail value ``end`` (ξ beyond the last sample): the exact recursion for p linear
+    between samples."""
+    last = a * end + (b0 + b1) * p[-1]  # the sample after the end holds p[-1]
+    if p.shape[0] == 1:
+        return last[None, :]
+    rhs = b0 * p[:-1] + b1 * p[1:]
+    y, _ = scipy.signal.lfilter([1.0], [1.0, -a], rhs[::-1], axis=0, zi=(a * last)[None, :])
+    return np.concatenate([y[::-1], last[None, :]])
+
+
+def _forward_com(xi: np.ndarray, c0: np.ndarray, a: float, b0: float, b1: float) -> np.ndarray:
+    """c_{j+1} = e^{−ωdt} c_j + b0 ξ_{j+1} + b1 ξ_j from c_0 = c0 (exact for ξ linear between
+    samples), rows of xi (L, k)."""
+    if xi.shape[0] == 1:
+        return c0[None, :]
+    rhs = b0 * xi[1:] + b1 * xi[:-1]
+    y, _ = scipy.signal.lfilter([1.0], [1.0, -a], rhs, axis=0, zi=(a * c0)[None, :])
+    return np.concatenate([c0[None, :], y])
+
+
+def _sole_boxes(plan: GaitPlan) -> np.ndarray:
+    """(2, 4) each foot's sole box about its ankle (x_lo, x_hi, y_lo, y_hi), m."""
+    poly = sole_polygon(plan.config.robot.sole)
+    (x0, y0), (x1, y1) = poly.min(axis=0), poly.max(axis=0)
+    return np.array([[x0, x1, y0, y1], [x0, x1, -y1, -y0]])
+
+
+def _check_zmp_on_soles(plan, k, support, pos, zmp_ref, dxi0) -> None:
+    """The reference ZMP on the support sole's box in single support, within both soles' in
+    double support; else :class:`InfeasibleGait` (the DCM error needs a step)."""
+    n_out = support.size
+    pos = pos[:, :n_out]
+    zmp_ref = zmp_ref[:n_out]
+    # the reference ZMP stays on the support sole (single support) or between the soles
+    boxes = _sole_boxes(plan)
+    lo = np.empty((n_out, 2))
+    hi = np.empty((n_out, 2))
+    for leg in (0, 1):
+        m = support == (1 + leg)
+        lo[m] = pos[leg, m, :2] + boxes[leg, [0, 2]]
+        hi[m] = pos[leg, m, :2] + boxes[leg, [1, 3]]
+    ds = support == DOUBLE
+    both_lo = np.minimum(pos[0, :, :2] + boxes[0, [0, 2]], pos[1, :, :2] + boxes[1, [0, 2]])
+    both_hi = np.maximum(pos[0, :, :2] + boxes[0, [1, 3]], pos[1, :, :2] + boxes[1, [1, 3]])
+    lo[ds], hi[ds] = both_lo[ds], both_hi[ds]
+    excess = np.maximum(lo - zmp_ref, zmp_ref - hi)
+    if np.any(excess > 1e-9):
+        j, ax = np.unravel_index(int(np.argmax(excess)), excess.shape)
+        raise InfeasibleGait(
+            f"ZMP (replan): reference {'xy'[ax]} leaves the support sole",
+            float(zmp_ref[j, ax]),
+            float(hi[j, ax] if zmp_ref[j, ax] > hi[j, ax] else lo[j, ax]),
+            "m",
+            f"at t = {plan.t[k + j]:.3f} s: the DCM error {np.linalg.norm(dxi0):.4f} m needs "
+            "a step (move the footholds)",
+        )
+
+
+@dataclass
+class _Replan:
+    """What :func:`_replan` found: the plan of the samples k..k1 and the walk's footholds."""
+
+    plan: GaitPlan
+    k: int
+    timeline: Timeline
+
+
+def replan(
+    plan: GaitPlan,
+    t: float,
+    state: CoMState,
+    footholds: np.ndarray | None = None,
+    *,
+    horizon: int | None = None,
+    dcm_gain_per_s: float = DCM_GAIN_PER_S,
+) -> GaitPlan:
+    """The rest of ``plan`` from time t and the measured CoM ``state`` (see the module
+    docstring).
+
+    Args:
+        plan: from :func:`antislip.plan` (the whole walk).
+        t: the time of the measured state, s (rounded to the plan's sample).
+        state: the pendulum CoM's measured position and velocity (:class:`CoMState`; or
+            :meth:`CoMState.from_dcm`), plan world frame.
+        footholds: (m, 2) new ankle positions (x, y) of the next m swings that have not
+            lifted off at t, m; later footholds move by the last one's change. ``None`` keeps
+            the plan's.
+        horizon: replan this many swings (the one in the air at t counts) and return the
+            samples up to the last one's touch-down; ``None``: the whole rest of the walk.
+        dcm_gain_per_s: k, the rate at which the ZMP offset returns the DCM error, 1/s.
+
+    Returns:
+        A :class:`GaitPlan` of the samples from t to the end of the horizon: times ``t`` as in
+        the plan; its timeline holds the swings that lift off in it (indices into its samples),
+        and ``summary["replan"]`` what was replanned (``k0``, the first sample's index in
+        ``plan``; the ZMP offset ``p0``; the swings re-solved; the fixed-point rounds).
+
+    Raises:
+        ConfigError: t outside the plan, a malformed state or foothold, a bad horizon.
+        InfeasibleGait: the yaw limit cannot be kept (a swing too long for its time, or the
+            swing in the air breaks it), or the reference ZMP leaves the support sole (the DCM
+            error needs a step: move the footholds).
+        UnreachablePose: a foothold out of the leg's reach.
+    """
+    return _replan(plan, t, state, footholds, horizon, dcm_gain_per_s).plan
+
+
+def _replan(
+    plan: GaitPlan,
+    t: float,
+    state: CoMState,
+    footholds: np.ndarray | None,
+    horizon: int | None,
+    dcm_gain_per_s: float,
+) -> _Replan:
+    cfg = plan.config
+    r, pl, gait = cfg.robot, cfg.planner, cfg.gait
+    g, dt = pl.gravity, plan.dt
+    if plan.summary.get("replan") is not None:
+        raise ConfigError("plan", "a replanned part", "replan the whole walk's plan")
+    k = _sample(plan, t)
+    if not isinstance(state, CoMState):
+        raise ConfigError("state", type(state).__name__, "must be an antislip.replan.CoMState")
+    c0 = _vec2("state.p_world_com", state.p_world_com)
+    v0 = _vec2("state.v_world_com", state.v_world_com)
+    if horizon is not None and not (isinstance(horizon, int) and horizon >= 1):
+        raise ConfigError("horizon", horizon, "must be a whole number of swings >= 1, or None")
+    kgain = float(dcm_gain_per_s)
+    if not (math.isfinite(kgain) and 0.0 < kgain <= 100.0):
+        raise ConfigError("dcm_gain_per_s", dcm_gain_per_s, "must be in (0, 100] 1/s")
+    tl = plan.timeline
+    n_all = plan.t.size
+    swings = tl.swings
+    free = next((i for i, sw in enumerate(swings) if sw.k0 >= k), len(swings))
+    if footholds is not None:
+        fh = np.atleast_2d(np.asarray(footholds, dtype=float))
+        if fh.ndim != 2 or fh.shape[1] != 2 or not np.all(np.isfinite(fh)):
+            raise ConfigError("footholds", footholds, "must be (m, 2) finite (x, y) in m")
+        if fh.shape[0] > len(swings) - free:
+            raise ConfigError(
+                "footholds",
+                f"{fh.shape[0]} rows",
+                f"at most {len(swings) - free}: the swings that have not lifted off at t",
+            )
+        tl2 = move_footholds(tl, free, fh) if fh.shape[0] else tl
+        half = 0.5 * r.sole.width
+        for i in range(free, len(swings)):
+            sw = tl2.swings[i]
+            side = 1.0 if sw.leg == 0 else -1.0  # the left foot lands left of its support
+            if side * (sw.p_to[1] - sw.p_support[1]) < 2 * half:
+                raise InfeasibleGait(
+                    f"foot clearance: footholds[{i - free}] y",
+                    float(sw.p_to[1]),
+                    float(sw.p_support[1] + side * 2 * half),
+                    "m",
+                    f"the {('left', 'right')[sw.leg]} sole would overlap the support sole "
+                    f"(sole width {r.sole.width:g} m)",
+                )
+    else:
+        tl2 = tl
+    # -- the samples: [k, k1) returned, [k, e) where the reference may change
+    ahead = [i for i, sw in enumerate(swings) if sw.k0 + sw.n > k]
+    if horizon is None or len(ahead) <= horizon:
+        k1 = n_all
+        last = len(swings) - 1
+    else:
+        last = ahead[horizon - 1]
+        k1 = swings[last].k0 + swings[last].n + 1
+    moved = [
+        i
+        for i in range(free, len(swings))
+        if not (
+            np.array_equal(tl2.swings[i].p_to, swings[i].p_to)
+            and np.array_equal(tl2.swings[i].p_from, swings[i].p_from)
+        )
+    ]
+    e = k1
+    if moved and k1 < n_all:  # the reference settles once both feet have moved
+        after = min(moved[0] + 1, len(swings) - 1)
+        e = min(n_all, max(k1, swings[after].k0 + swings[after].n + 1))
+    L = e - k
+    sl = slice(k, e)
+    n_land = landing_samples(gait.landing_time, dt)
+    friction = gait.swing_x == "friction"
+    margin = pl.mpend_tol if friction else 0.0
+    pos_old = np.stack([plan.ankle_left[sl], plan.ankle_right[sl]])
+    acc_old = np.stack([plan.ankle_acc_left[sl], plan.ankle_acc_right[sl]])
+    zmp_ref_old = plan.zmp_ref[sl]
+    zmp_ref_new = reference_zmp(plan.t[sl], tl2.zmp_knots) if moved else zmp_ref_old
+    d_mb = (plan.mz_required - plan.mz_three_mass)[sl] if plan.mz_three_mass is not None else 0
+    comp = gait.zmp_compensation
+    ms = (r.m_leg, r.m_leg)
+    if comp:
+        cz = 1.0 + sum(m * (g + acc_old[i, :, 2]) for i, m in enumerate(ms)) / (r.m_pend * g)
+    else:
+        cz = np.ones(L)
+    # -- the swings in [k, e): in the air at t (kept), replanned (in the horizon), translated
+    in_window = [i for i, sw in enumerate(swings) if sw.k0 < e and sw.k0 + sw.n > k]
+    solvable = [i for i in in_window if i >= free and i <= last]
+    # each solvable swing's forward motion runs over samples [s0, kx] from x_base (absolute)
+    s0 = {i: tl2.swings[i].k0 for i in solvable}
+    kx = {i: tl2.swings[i].k0 + tl2.swings[i].n - n_land for i in in_window}
+    x_base = {i: float(tl2.swings[i].p_from[0]) for i in solvable}
+    air, v_air = None, 0.0
+    if free > 0 and free - 1 in in_window and k < kx[free - 1] and free - 1 <= last:
+        air = free - 1  # in the air at t, still moving forward: re-timed from its state if need be
+        sw = swings[air]
+        solvable.insert(0, air)
+        s0[air], x_base[air] = k, float(pos_old[sw.leg, 0, 0])
+        v_air = float(
+            np.sum(
+                plan.ankle_acc_right[sw.k0 : k, 0] if sw.leg else plan.ankle_acc_left[sw.k0 : k, 0]
+            )
+            * dt
+        )
+    profiles: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # i -> (x − x_base, a) on [s0, kx]
+    ylat: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # i -> (y rel. p_from, ÿ) (n_x+1,)
+    for i in solvable:
+        if i == air:
+            continue
+        new, old = tl2.swings[i], swings[i]
+        n_x = new.n - n_land
+        if abs(new.distance - old.distance) > 1e-12:
+            if friction:
+                profiles[i] = (np.empty(0), np.empty(0))  # to solve
+            else:
+                qx = quartic_x(new.distance, n_x, dt)
+                profiles[i] = (qx.x, qx.a)
+        dyl = float(new.p_to[1] - new.p_from[1])
+        if abs(dyl) > 1e-12:
+            q = quartic_x(dyl, n_x, dt)
+            ylat[i] = (q.x, q.a)
+
+    def fill(prof: dict) -> tuple[np.ndarray, np.ndarray]:
+        pos = tl2.p_world_ankle_static[:, sl].copy()
+        acc = np.zeros_like(pos)
+        for i in in_window:
+            sw, new = swings[i], tl2.swings[i]
+            a0, a1 = max(sw.k0, k), min(sw.k0 + sw.n + 1, e)
+            w = slice(a0 - k, a1 - k)
+            shift = new.p_to - sw.p_to  # zero for the swing in the air
+            pos[sw.leg, w] = pos_old[sw.leg, w] + shift
+            acc[sw.leg, w] = acc_old[sw.leg, w]
+            if i in prof and prof[i][0].size:
+                x, a = prof[i]
+                wx = slice(s0[i] - k, kx[i] - k + 1)
+                pos[sw.leg, w, 0] = new.p_to[0]
+                pos[sw.leg, wx, 0] = x_base[i] + x
+                acc[sw.leg, w, 0] = 0.0
+                acc[sw.leg, wx, 0] = a
+            if i in ylat:
+                n_x = sw.n - n_land
+                y, ay = ylat[i]
+                wx = slice(sw.k0 - k, sw.k0 - k + n_x + 1)
+                pos[sw.leg, w, 1] = new.p_to[1]
+                pos[sw.leg, wx, 1] = new.p_from[1] + y
+                acc[sw.leg, w, 1] = 0.0
+                acc[sw.leg, wx, 1] = ay
+            if sw.k0 + sw.n - k < L:
+                acc[sw.leg, sw.k0 + sw.n - k] = 0.0
+        return pos, acc
+
+    omega = _omega(plan)
+    a_ = math.exp(-omega * dt)
+    wdt = omega * dt
+    b_lin = (1.0 - a_ * (1.0 + wdt)) / wdt  # ∫ω e^{−ωs} (s/dt) ds over one sample
+    b0, b1 = (1.0 - a_) - b_lin, b_lin
+    unit = np.exp(-kgain * dt * np.arange(L))
+    tail_unit = math.exp(-kgain * dt * L) * omega / (omega + kgain)
+    xi_unit = None
+    dxi0 = (c0 - plan.com[k, :2]) + (v0 - plan.com_vel[k, :2]) / omega
+    dc0 = c0 - plan.com[k, :2]
+
+    def correction(pos, acc):
+        """δp (L, 2), δc, δċ, δc̈ (L, 2) and p₀ (2,) for the legs' pos/acc."""
+        nonlocal xi_unit
+        dr = zmp_ref_new - zmp_ref_old
+        d = dr * cz[:, None]
+        if comp:
+            for i, m in enumerate(ms):
+                dpos, dacc = pos[i, :, :2] - pos_old[i, :, :2], acc[i, :, :2] - acc_old[i, :, :2]
+                if dpos.any() or dacc.any():
+                    d += m * (pos[i, :, 2:3] * dacc - (g + acc[i, :, 2:3]) * dpos) / (r.m_pend * g)
+        cols = np.column_stack([d, unit])
+        tail = np.array([d[-1, 0], d[-1, 1], tail_unit])
+        if not d.any() and xi_unit is not None:
+            xi = np.zeros((L, 3))
+            xi[:, 2] = xi_unit
+        else:
+            xi = _backward_dcm(cols, tail, a_, b0, b1)
+            xi_unit = xi[:, 2]
+        p0 = (dxi0 - xi[0, :2]) / xi[0, 2]
+        dp = d + np.outer(unit, p0)
+        dxi = xi[:, :2] + np.outer(xi[:, 2], p0)
+        dc = _forward_com(dxi, dc0, a_, b0, b1)
+        return dp, dc, omega * (dxi - dc), omega * omega * (dc - dp), p0, dr
+
+    # -- the fixed point of the swings and M_z^pend
+    tf_nm = plan.t_fcri[sl]
+    lim_nm = tf_nm - margin
+    rounds, solved_any, mz_prev = 0, set(), None
+    change = float("inf")
+    while True:
+        rounds += 1
+        pos, acc = fill(profiles)
+        dp, dc, dv, da, p0, dr = correction(pos, acc)
+        if rounds == 1:  # a DCM error the soles cannot take: say so before any swing solve
+            n1 = k1 - k
+            zr1 = zmp_ref_new[:n1] + np.outer(unit[:n1], p0) / cz[:n1, None]
+            _check_zmp_on_soles(plan, k, plan.support[k:k1], pos, zr1, dxi0)
+        com_acc = plan.com_acc[sl, :2] + da
+        zmp_pend = plan.zmp_pend[sl] + dp
+        mzp = {}
+        for i in solvable:
+            sw = tl2.swings[i]
+            w = slice(s0[i] - k, sw.k0 - k + sw.n + 1)
+            mzp[i] = mz_pend(r.m_pend, zmp_pend[w], com_acc[w], sw.p_support[None, :2])
+        if mz_prev is not None:
+            change = max(
+                (float(np.max(np.abs(mzp[i] - mz_prev[i]))) for i in solved_any), default=0.0
+            )
+        if rounds > pl.mpend_iterations:
+            raise InfeasibleGait(
+                "yaw friction (Eq. 24): replan's M_z^pend fixed point did not converge",
+                change,
+                pl.mpend_tol,
+                "N*m",
+                f"after {pl.mpend_iterations} rounds; raise planner.mpend_iterations",
+            )
+        todo, violated = [], False
+        for i in solvable if friction else ():
+            sw = tl2.swings[i]
+            n_x = kx[i] - s0[i]
+            w = slice(s0[i] - k, kx[i] - k)
+            extra = mzp[i][:n_x] + (d_mb[w] if np.ndim(d_mb) else 0.0)
+            dy = pos[sw.leg, w, 1] - sw.p_support[1]
+            if i in ylat:
+                extra = extra + r.m_leg * (pos[sw.leg, w, 0] - sw.p_support[0]) * acc[sw.leg, w, 1]
+            up, dn = acceleration_bounds(lim_nm[w], extra, r.m_leg, dy)
+            if i in solved_any or (i in profiles and not profiles[i][0].size):
+                todo.append((i, up, dn))
+                continue
+            # a planned swing is kept while the limit itself (no margin) holds
+            up0, dn0 = acceleration_bounds(tf_nm[w], extra, r.m_leg, dy)
+            ax = acc[sw.leg, w, 0]
+            if np.any(ax > up0 + 1e-9) or np.any(-ax > dn0 + 1e-9):
+                todo.append((i, up, dn))
+                violated = True
+        if not todo or (not violated and change < pl.mpend_tol):
+            break
+        by_n: dict[int, list] = {}
+        for item in todo:
+            i = item[0]
+            if i == air:
+                sw = tl2.swings[i]
+                sx = least_acceleration_x(item[1], item[2], v_air, sw.p_to[0] - x_base[i], dt)
+                profiles[i] = (sx.x, sx.a)
+                solved_any.add(i)
+                continue
+            by_n.setdefault(tl2.swings[i].n, []).append(item)
+        for _, items in by_n.items():
+            res = bang_coast_bang_batch(
+                np.array([u for _, u, _ in items]),
+                np.array([d for _, _, d in items]),
+                np.array([tl2.swings[i].distance for i, _, _ in items]),
+                dt,
+            )
+            for (i, _, _), sx in zip(items, res):
+                profiles[i] = (sx.x, sx.a)
+                solved_any.add(i)
+        mz_prev = mzp
+    # -- the corrected walk over [k, e); returned over [k, k1)
+    n_out = k1 - k
+    out = slice(0, n_out)
+    com = plan.com[k:k1].copy()
+    com[:, :2] += dc[out]
+    com_vel = plan.com_vel[k:k1].copy()
+    com_vel[:, :2] += dv[out]
+    com_acc3 = plan.com_acc[k:k1].copy()
+    com_acc3[:, :2] += da[out]
+    pos, acc = pos[:, out], acc[:, out]
+    dr_xi = np.outer(unit[out], p0) / cz[out, None]  # the whole-robot ZMP's share of the offset
+    zmp_ref = zmp_ref_new[out] + dr_xi
+    zmp_pend_ref = plan.zmp_pend_ref[k:k1] + dp[out]
+    zmp_pend_new = plan.zmp_pend[k:k1] + dp[out]
+    support = plan.support[k:k1]
+    _check_zmp_on_soles(plan, k, support, pos, zmp_ref, dxi0)
+    # yaw: Eq. 9 about O, with the plan's whole-body correction carried over
+    o = 0.5 * (pos[0] + pos[1])
+    legs = np.zeros(n_out)
+    for i in in_window:
+        sw = tl2.swings[i]
+        a0, a1 = max(sw.k0, k), min(sw.k0 + sw.n, k1)
+        if a1 <= a0:
+            continue
+        w = slice(a0 - k, a1 - k)
+        o[w] = sw.p_support
+        legs[w] = point_mass_moment(sw.p_support, pos[sw.leg, w], acc[sw.leg, w], r.m_leg, g)[:, 2]
+    mz_pend_all = point_mass_moment(o, com, com_acc3, r.m_pend, g)[:, 2]
+    mz_3m = mz_pend_all + legs
+    mz_required = mz_3m + (d_mb[out] if np.ndim(d_mb) else 0.0)
+    tf = plan.t_fcri[k:k1]
+    ss = support != DOUBLE
+    ratio = float(np.max(np.abs(mz_required[ss]) / tf[ss])) if ss.any() else 0.0
+    if friction and ratio > 1.0 + 1e-9:
+        j = int(np.argmax(np.where(ss, np.abs(mz_required) / tf, 0.0)))
+        raise InfeasibleGait(
+            "yaw friction (Eq. 24): the replanned yaw moment exceeds T_fcri",
+            float(abs(mz_required[j])),
+            float(tf[j]),
+            "N*m",
+            f"at t = {plan.t[k + j]:.3f} s"
+            + (
+                " (the swing in the air at t)"
+                if free > 0 and j < swings[free - 1].k0 + swings[free - 1].n - k
+                else ""
+            ),
+        )
+    zmp_3m = zmp_of_point_masses(
+        [r.m_pend, r.m_leg, r.m_leg], [com, pos[0], pos[1]], [com_acc3, acc[0], acc[1]], g
+    )
+    zmp_model = zmp_3m + (plan.zmp_model - plan.zmp_three_mass)[k:k1]
+    window = SimpleNamespace(t=plan.t[k:k1])
+    pelvis, q = _hip_and_joints(cfg, window, com, pos)
+    sub = [
+        dataclasses.replace(sw, k0=sw.k0 - k)
+        for i, sw in enumerate(tl2.swings)
+        if i >= free and sw.k0 + sw.n < k1
+    ]
+    tl_out = Timeline(
+        t=plan.t[k:k1],
+        dt=dt,
+        support=support,
+        swings=tuple(sub),
+        p_world_ankle_static=tl2.p_world_ankle_static[:, k:k1],
+        zmp_knots=tl2.zmp_knots,
+        t_ss=tl.t_ss,
+        t_ds=tl.t_ds,
+    )
+    summary = {
+        "replan": {
+            "t_s": float(plan.t[k]),
+            "k0": k,
+            "samples": n_out,
+            "horizon_swings": horizon,
+            "dcm_error_m": dxi0.tolist(),
+            "zmp_offset_p0_m": p0.tolist(),
+            "dcm_gain_per_s": kgain,
+            "footholds_moved": moved,
+            "swings_resolved": sorted(solved_any),
+            "rounds": rounds,
+        },
+        "mz_ratio_max": ratio,
+        "case": plan.case,
+        "model": pl.model,
+    }
+    frag = GaitPlan(
+        t=plan.t[k:k1],
+        com=com,
+        com_vel=com_vel,
+        com_acc=com_acc3,
+        zmp_ref=zmp_ref,
+        zmp_pend_ref=zmp_pend_ref,
+        zmp_pend=zmp_pend_new,
+        zmp_model=zmp_model,
+        ankle_left=pos[0],
+        ankle_right=pos[1],
+        ankle_acc_left=acc[0],
+        ankle_acc_right=acc[1],
+        pelvis=pelvis,
+        support=support,
+        mz_required=mz_required,
+        mz_pend=mz_pend_all,
+        t_fcri=tf,
+        q=q,
+        joint_names=plan.joint_names,
+        case=plan.case,
+        config=cfg,
+        timeline=tl_out,
+        limits=plan.limits,
+        summary=summary,
+        zmp_three_mass=zmp_3m,
+        mz_three_mass=mz_3m,
+    )
+    return _Replan(frag, k, tl2)
