@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from antislip import AntislipError, ConfigError, InfeasibleGait, load_config, plan
 from antislip.footsteps import DOUBLE
 from antislip.replan import CoMState, replan
+from antislip.swing import landing_samples
 from antislip.zmp import compensated_pendulum_zmp
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -121,9 +122,6 @@ def _check_guarantees(p, f, c0, v0, footholds=None):
         seg = slice(sw.k0, td)
         v_end = p.dt * np.sum(acc[seg, :2], axis=0)
         assert np.allclose(v_end, 0.0, atol=1e-9)
-    if footholds is not None:
-        first = f.timeline.swings[0]
-        assert np.allclose(first.p_to[:2], footholds[0], atol=1e-12)
 
 
 @settings(
@@ -143,7 +141,9 @@ def test_replanning_from_a_measured_state_keeps_the_guarantees(plans, frac, dc, 
     c0 = p.com[k, :2] + np.array(dc)
     v0 = p.com_vel[k, :2] + np.array(dv)
     fh = None
-    nxt = next((s for s in sw if s.k0 >= k), None)
+    n_land = landing_samples(p.config.gait.landing_time, p.dt)
+    # the first foothold that may move: the swing in the air while it still moves forward
+    nxt = next((s for s in sw if s.k0 + s.n - n_land > k), None)
     if step is not None and nxt is not None:
         out = 1.0 if nxt.leg == 0 else -1.0  # outward: away from the support foot
         fh = np.array([[nxt.p_to[0] + step[0], nxt.p_to[1] + out * step[1]]])
@@ -153,6 +153,10 @@ def test_replanning_from_a_measured_state_keeps_the_guarantees(plans, frac, dc, 
         assert "yaw friction" in exc.limit or "ZMP" in exc.limit
         return
     _check_guarantees(p, f, c0, v0, fh)
+    if fh is not None:  # the moved foot lands there, at rest
+        ank = f.ankle_left if nxt.leg == 0 else f.ankle_right
+        td = nxt.k0 + nxt.n - k
+        assert np.allclose(ank[td, :2], fh[0], atol=1e-9)
 
 
 def test_a_moved_foothold_moves_the_rest_of_the_walk(plans):

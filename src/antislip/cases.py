@@ -90,6 +90,14 @@ PAPER_ORDER = (1, 3, 2, 4)
 #: The floors on which the paper's effect is checked (the issue's "0.6 and 0.75").
 EFFECT_MU = (0.6, 0.75)
 _EFFORT_KEYS = ("stabilizer_com_offset_rms_m", "stabilizer_foot_rotation_rms_rad")
+#: what the replanning did (``sim.step_adjustment``), in every row
+_REPLAN_KEYS = (
+    "step_adjustment",
+    "replans",
+    "replans_failed",
+    "steps_adjusted",
+    "step_adjustment_max_m",
+)
 
 
 @dataclass
@@ -112,6 +120,7 @@ def _row(case: int, control: str, p: GaitPlan, metrics: dict[str, Any]) -> dict[
     }
     row.update({k: metrics.get(k) for k in METRIC_KEYS})
     row.update({k: metrics.get(k) for k in (*_EFFORT_KEYS, "strides_planned", "plan_wait_s")})
+    row.update({k: metrics.get(k) for k in _REPLAN_KEYS})
     row["signed_max_yaw_deg"] = metrics.get("signed_max_yaw_deg")
     row["paper_max_yaw_deg"] = PAPER_RESULTS[case]["max_yaw_deg"]
     row["paper_final_yaw_deg"] = PAPER_RESULTS[case]["final_yaw_deg"]
@@ -518,9 +527,7 @@ def run_cases(
         # same parameters for every case: the longer slip-free minimum of the two friction cases
         from .cycle import min_slip_free_cycle
 
-        cycle = max(
-            min_slip_free_cycle(config_for_case(cfg, c)).cycle_s for c in (1, 2)
-        )
+        cycle = max(min_slip_free_cycle(config_for_case(cfg, c)).cycle_s for c in (1, 2))
         cfg = cfg.with_overrides({"gait.cycle": cycle})
     plans = {c: plan(cfg, c) for c in CASES}  # an infeasible case fails here, before any output
     runs: list[CaseRun] = []

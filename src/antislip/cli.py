@@ -1,4 +1,4 @@
-"""Command-line interface: ``antislip config|limits|plan|model|simulate|cases|faults|demo ...``.
+"""Command-line interface: ``antislip config|limits|plan|model|simulate|cases|faults|...``.
 
 Every :class:`~antislip.errors.AntislipError` (bad config, infeasible gait, unreachable pose)
 becomes one line on stderr and exit code 2 — never a traceback, never a partial output file.
@@ -354,6 +354,33 @@ def cmd_faults(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_pushes(args: argparse.Namespace) -> int:
+    from .pushes import push_study, pushes_markdown
+
+    cfg = _load(args)
+    if args.workers < 1:
+        raise ConfigError("--workers", args.workers, "must be >= 1")
+    if args.strides < 1:
+        raise ConfigError("--strides", args.strides, "must be >= 1")
+    axes = [a.strip() for a in args.axes.split(",") if a.strip()]
+    cb, close = _stage_bars(not args.quiet)
+    try:
+        rows, summary = push_study(
+            cfg,
+            args.out,
+            axes=axes,
+            duration_s=args.duration,
+            strides=args.strides,
+            workers=args.workers,
+            progress=cb,
+        )
+    finally:
+        close()
+    print(pushes_markdown(rows, summary).split("\n\n")[0])
+    print(f"wrote {Path(args.out)}/pushes.md and pushes.json")
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .cases import cases_markdown, run_cases
 
@@ -538,6 +565,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_faults)
+
+    p = sub.add_parser(
+        "pushes", help="largest push survived, with and without replanning + step adjustment"
+    )
+    _add_config_args(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--axes", default="+x,+y", help="push directions: +x, +y, -y (default +x,+y)")
+    p.add_argument("--duration", type=float, default=0.1, help="push duration, s (default 0.1)")
+    p.add_argument("--strides", type=int, default=6, help="strides per walk (default 6)")
+    p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_pushes)
 
     p = sub.add_parser("fastest", help="fastest slip-free gait of the configured robot")
     _add_config_args(p)

@@ -452,6 +452,10 @@ class StabilizerConfig:
         landing_depth_max: a late foot keeps descending at ``landing_speed`` up to this far
             below its planned height, m.
         landing_speed: m/s.
+        step_change_max: with ``sim.step_adjustment``, the most a foothold moves, per axis, m.
+        step_ankle_share: with ``sim.step_adjustment``, the share of the sole (from the ankle
+            to its edge less ``zmp_margin``) that the replanned ZMP offset may use before a
+            step takes the rest of the DCM error (-).
     """
 
     dcm_gain: float = _rule("nonneg", default=2.0, hi=100.0, unit='1/s')
@@ -469,6 +473,8 @@ class StabilizerConfig:
     liftoff_wait_max: float = _rule("nonneg", default=0.15, hi=5.0, unit='s')
     landing_depth_max: float = _rule("nonneg", default=0.015, hi=0.2, unit='m')
     landing_speed: float = _rule("nonneg", default=0.1, hi=5.0, unit='m/s')
+    step_change_max: float = _rule("nonneg", default=0.15, hi=1.0, unit='m')
+    step_ankle_share: float = _rule("fraction_open", default=0.5)
 
 
 @dataclass(frozen=True)
@@ -511,6 +517,11 @@ class SimConfig:
         compensate_pads: with ``inverse_dynamics``, also lengthen each loaded leg by its sole
             pads' planned compression (contact deflection compensation).
         latency_steps: sensor-to-command delay, control steps (whole number).
+        step_adjustment: with the stabilizer, replan at each planned touch-down from the
+            estimated CoM state (:func:`antislip.replan.replan`) and, when the DCM error is more
+            than the sole can take, move the next foothold (capture-point step adjustment,
+            :mod:`antislip.sim.stabilizer`); ``false``: the stabilizer alone, on the plan as
+            planned. Ignored in open loop.
         push, floor_change, model_error, noise: faults, each off by default.
         stabilizer, estimator: their settings.
     """
@@ -535,6 +546,7 @@ class SimConfig:
     )
     compensate_pads: bool = _rule("bool", default=True)
     latency_steps: int = _rule("nonneg_int", default=0, hi=1000)
+    step_adjustment: bool = _rule("bool", default=True)
     push: PushConfig = field(default_factory=PushConfig)
     floor_change: FloorChangeConfig = field(default_factory=FloorChangeConfig)
     model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)

@@ -77,7 +77,7 @@ from .swing import (
 from .three_mass import point_mass_moment, zmp_of_point_masses
 from .zmp import reference_zmp
 
-__all__ = ["CoMState", "replan"]
+__all__ = ["CoMState", "Replanned", "replan", "replan_walk", "splice", "window"]
 
 #: Default rate k at which the replan's ZMP offset returns the measured DCM error to the plan,
 #: 1/s (δξ decays as e^{−kt}; the offset starts at (1 + k/ω) δξ₀).
@@ -152,13 +152,11 @@ def _sole_boxes(plan: GaitPlan) -> np.ndarray:
     return np.array([[x0, x1, y0, y1], [x0, x1, -y1, -y0]])
 
 
-def _check_zmp_on_soles(plan, k, support, pos, zmp_ref, dxi0) -> None:
-    """The reference ZMP on the support sole's box in single support, within both soles' in
-    double support; else :class:`InfeasibleGait` (the DCM error needs a step)."""
+def _sole_bounds(plan: GaitPlan, support: np.ndarray, pos: np.ndarray):
+    """(lo, hi), each (n, 2): the box the reference ZMP must stay in at each sample, the
+    support sole's in single support, around both soles in double support, m."""
     n_out = support.size
     pos = pos[:, :n_out]
-    zmp_ref = zmp_ref[:n_out]
-    # the reference ZMP stays on the support sole (single support) or between the soles
     boxes = _sole_boxes(plan)
     lo = np.empty((n_out, 2))
     hi = np.empty((n_out, 2))
@@ -170,6 +168,14 @@ def _check_zmp_on_soles(plan, k, support, pos, zmp_ref, dxi0) -> None:
     both_lo = np.minimum(pos[0, :, :2] + boxes[0, [0, 2]], pos[1, :, :2] + boxes[1, [0, 2]])
     both_hi = np.maximum(pos[0, :, :2] + boxes[0, [1, 3]], pos[1, :, :2] + boxes[1, [1, 3]])
     lo[ds], hi[ds] = both_lo[ds], both_hi[ds]
+    return lo, hi
+
+
+def _check_zmp_on_soles(plan, k, support, pos, zmp_ref, dxi0) -> None:
+    """The reference ZMP on the support sole's box in single support, within both soles' in
+    double support; else :class:`InfeasibleGait` (the DCM error needs a step)."""
+    lo, hi = _sole_bounds(plan, support, pos)
+    zmp_ref = zmp_ref[: support.size]
     excess = np.maximum(lo - zmp_ref, zmp_ref - hi)
     if np.any(excess > 1e-9):
         j, ax = np.unravel_index(int(np.argmax(excess)), excess.shape)
@@ -184,8 +190,9 @@ def _check_zmp_on_soles(plan, k, support, pos, zmp_ref, dxi0) -> None:
 
 
 @dataclass
-class _Replan:
-    """What :func:`_replan` found: the plan of the samples k..k1 and the walk's footholds."""
+class Replanned:
+    """What :func:`replan_walk` found: the plan of the samples k..k1 and the whole walk's
+    timeline with the moved footholds."""
 
     plan: GaitPlan
     k: int
@@ -200,6 +207,7 @@ def replan(
     *,
     horizon: int | None = None,
     dcm_gain_per_s: float = DCM_GAIN_PER_S,
+    clip_zmp: bool = False,
 ) -> GaitPlan:
     """The rest of ``plan`` from time t and the measured CoM ``state`` (see the module
     docstring).
@@ -215,6 +223,10 @@ def replan(
         horizon: replan this many swings (the one in the air at t counts) and return the
             samples up to the last one's touch-down; ``None``: the whole rest of the walk.
         dcm_gain_per_s: k, the rate at which the ZMP offset returns the DCM error, 1/s.
+        clip_zmp: when the DCM error needs more ZMP offset than the soles give, plan the share
+            they can take (the replanned walk then starts from a smaller DCM error: the
+            rest, ``summary["replan"]["dcm_error_left_m"]``, is left to feedback) instead of
+            raising.
 
     Returns:
         A :class:`GaitPlan` of the samples from t to the end of the horizon: times ``t`` as in
@@ -229,17 +241,19 @@ def replan(
             error needs a step: move the footholds).
         UnreachablePose: a foothold out of the leg's reach.
     """
-    return _replan(plan, t, state, footholds, horizon, dcm_gain_per_s).plan
+    return replan_walk(plan, t, state, footholds, horizon, dcm_gain_per_s, clip_zmp).plan
 
 
-def _replan(
+def replan_walk(
     plan: GaitPlan,
     t: float,
     state: CoMState,
     footholds: np.ndarray | None,
     horizon: int | None,
     dcm_gain_per_s: float,
-) -> _Replan:
+    clip_zmp: bool = False,
+) -> Replanned:
+    """:func:`replan`, also returning the walk's moved timeline (for :func:`splice`)."""
     cfg = plan.config
     r, pl, gait = cfg.robot, cfg.planner, cfg.gait
     g, dt = pl.gravity, plan.dt
@@ -259,24 +273,33 @@ def _replan(
     n_all = plan.t.size
     swings = tl.swings
     free = next((i for i, sw in enumerate(swings) if sw.k0 >= k), len(swings))
+    n_land = landing_samples(gait.landing_time, dt)
+    # the swing in the air at t, while its forward motion lasts: re-timed from its state
+    air = None
+    if free > 0:
+        sw = swings[free - 1]
+        if sw.k0 < k < sw.k0 + sw.n - n_land:
+            air = free - 1
+    first = free if air is None else air  # the first swing whose foothold may move
     if footholds is not None:
         fh = np.atleast_2d(np.asarray(footholds, dtype=float))
         if fh.ndim != 2 or fh.shape[1] != 2 or not np.all(np.isfinite(fh)):
             raise ConfigError("footholds", footholds, "must be (m, 2) finite (x, y) in m")
-        if fh.shape[0] > len(swings) - free:
+        if fh.shape[0] > len(swings) - first:
             raise ConfigError(
                 "footholds",
                 f"{fh.shape[0]} rows",
-                f"at most {len(swings) - free}: the swings that have not lifted off at t",
+                f"at most {len(swings) - first}: the swings still to land (one in its landing "
+                "phase no longer moves)",
             )
-        tl2 = move_footholds(tl, free, fh) if fh.shape[0] else tl
+        tl2 = move_footholds(tl, first, fh) if fh.shape[0] else tl
         half = 0.5 * r.sole.width
-        for i in range(free, len(swings)):
+        for i in range(first, len(swings)):
             sw = tl2.swings[i]
             side = 1.0 if sw.leg == 0 else -1.0  # the left foot lands left of its support
             if side * (sw.p_to[1] - sw.p_support[1]) < 2 * half:
                 raise InfeasibleGait(
-                    f"foot clearance: footholds[{i - free}] y",
+                    f"foot clearance: footholds[{i - first}] y",
                     float(sw.p_to[1]),
                     float(sw.p_support[1] + side * 2 * half),
                     "m",
@@ -295,7 +318,7 @@ def _replan(
         k1 = swings[last].k0 + swings[last].n + 1
     moved = [
         i
-        for i in range(free, len(swings))
+        for i in range(first, len(swings))
         if not (
             np.array_equal(tl2.swings[i].p_to, swings[i].p_to)
             and np.array_equal(tl2.swings[i].p_from, swings[i].p_from)
@@ -307,7 +330,6 @@ def _replan(
         e = min(n_all, max(k1, swings[after].k0 + swings[after].n + 1))
     L = e - k
     sl = slice(k, e)
-    n_land = landing_samples(gait.landing_time, dt)
     friction = gait.swing_x == "friction"
     margin = pl.mpend_tol if friction else 0.0
     pos_old = np.stack([plan.ankle_left[sl], plan.ankle_right[sl]])
@@ -328,20 +350,30 @@ def _replan(
     s0 = {i: tl2.swings[i].k0 for i in solvable}
     kx = {i: tl2.swings[i].k0 + tl2.swings[i].n - n_land for i in in_window}
     x_base = {i: float(tl2.swings[i].p_from[0]) for i in solvable}
-    air, v_air = None, 0.0
-    if free > 0 and free - 1 in in_window and k < kx[free - 1] and free - 1 <= last:
-        air = free - 1  # in the air at t, still moving forward: re-timed from its state if need be
-        sw = swings[air]
-        solvable.insert(0, air)
-        s0[air], x_base[air] = k, float(pos_old[sw.leg, 0, 0])
-        v_air = float(
-            np.sum(
-                plan.ankle_acc_right[sw.k0 : k, 0] if sw.leg else plan.ankle_acc_left[sw.k0 : k, 0]
-            )
-            * dt
-        )
+    y_base = {i: float(tl2.swings[i].p_from[1]) for i in solvable}
     profiles: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # i -> (x − x_base, a) on [s0, kx]
-    ylat: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # i -> (y rel. p_from, ÿ) (n_x+1,)
+    ylat: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # i -> (y − y_base, ÿ) on [s0, kx]
+    v_air = 0.0
+    if air is not None:
+        sw, new = swings[air], tl2.swings[air]
+        solvable.insert(0, air)
+        s0[air] = k
+        x_base[air], y_base[air] = float(pos_old[sw.leg, 0, 0]), float(pos_old[sw.leg, 0, 1])
+        a_hist = (plan.ankle_acc_right if sw.leg else plan.ankle_acc_left)[sw.k0 : k, :2]
+        v_air, vy_air = (np.sum(a_hist, axis=0) * dt).tolist()
+        if friction and abs(new.p_to[0] - sw.p_to[0]) > 1e-12:
+            profiles[air] = (np.empty(0), np.empty(0))  # to solve, from its state
+        elif not friction and abs(new.p_to[0] - sw.p_to[0]) > 1e-12:
+            raise ConfigError(
+                "footholds",
+                footholds,
+                "the swing in the air has the quartic swing (gait.swing_x): its x cannot move",
+            )
+        if abs(new.p_to[1] - sw.p_to[1]) > 1e-12:
+            # sideways from its state to the new y: least ÿ² (no yaw bound of its own)
+            big = np.full(kx[air] - k, 1e3)
+            ly = least_acceleration_x(big, big, vy_air, new.p_to[1] - y_base[air], dt)
+            ylat[air] = (ly.x, ly.a)
     for i in solvable:
         if i == air:
             continue
@@ -365,7 +397,7 @@ def _replan(
             sw, new = swings[i], tl2.swings[i]
             a0, a1 = max(sw.k0, k), min(sw.k0 + sw.n + 1, e)
             w = slice(a0 - k, a1 - k)
-            shift = new.p_to - sw.p_to  # zero for the swing in the air
+            shift = new.p_to - sw.p_to  # a moved foothold: then its x and y are re-planned below
             pos[sw.leg, w] = pos_old[sw.leg, w] + shift
             acc[sw.leg, w] = acc_old[sw.leg, w]
             if i in prof and prof[i][0].size:
@@ -376,11 +408,10 @@ def _replan(
                 acc[sw.leg, w, 0] = 0.0
                 acc[sw.leg, wx, 0] = a
             if i in ylat:
-                n_x = sw.n - n_land
                 y, ay = ylat[i]
-                wx = slice(sw.k0 - k, sw.k0 - k + n_x + 1)
+                wx = slice(s0[i] - k, kx[i] - k + 1)
                 pos[sw.leg, w, 1] = new.p_to[1]
-                pos[sw.leg, wx, 1] = new.p_from[1] + y
+                pos[sw.leg, wx, 1] = y_base[i] + y
                 acc[sw.leg, w, 1] = 0.0
                 acc[sw.leg, wx, 1] = ay
             if sw.k0 + sw.n - k < L:
@@ -395,6 +426,7 @@ def _replan(
     unit = np.exp(-kgain * dt * np.arange(L))
     tail_unit = math.exp(-kgain * dt * L) * omega / (omega + kgain)
     xi_unit = None
+    support_out = plan.support[k:k1]
     dxi0 = (c0 - plan.com[k, :2]) + (v0 - plan.com_vel[k, :2]) / omega
     dc0 = c0 - plan.com[k, :2]
 
@@ -417,6 +449,16 @@ def _replan(
             xi = _backward_dcm(cols, tail, a_, b0, b1)
             xi_unit = xi[:, 2]
         p0 = (dxi0 - xi[0, :2]) / xi[0, 2]
+        if clip_zmp:  # the largest share of p0 that keeps the reference on the soles
+            lo, hi = _sole_bounds(plan, support_out, pos)
+            n1 = lo.shape[0]
+            r0 = zmp_ref_new[:n1]
+            per = unit[:n1] / cz[:n1]  # the whole-robot offset per unit p0
+            for ax in (0, 1):
+                if p0[ax] != 0.0:
+                    room = (hi[:, ax] - r0[:, ax]) if p0[ax] > 0 else (r0[:, ax] - lo[:, ax])
+                    sc = float(np.min(np.maximum(room, 0.0) / (abs(p0[ax]) * per)))
+                    p0[ax] *= min(1.0, sc * (1.0 - 1e-9))
         dp = d + np.outer(unit, p0)
         dxi = xi[:, :2] + np.outer(xi[:, 2], p0)
         dc = _forward_com(dxi, dc0, a_, b0, b1)
@@ -431,7 +473,7 @@ def _replan(
         rounds += 1
         pos, acc = fill(profiles)
         dp, dc, dv, da, p0, dr = correction(pos, acc)
-        if rounds == 1:  # a DCM error the soles cannot take: say so before any swing solve
+        if rounds == 1 and not clip_zmp:  # a DCM error the soles cannot take: say so first
             n1 = k1 - k
             zr1 = zmp_ref_new[:n1] + np.outer(unit[:n1], p0) / cz[:n1, None]
             _check_zmp_on_soles(plan, k, plan.support[k:k1], pos, zr1, dxi0)
@@ -549,6 +591,20 @@ def _replan(
     zmp_model = zmp_3m + (plan.zmp_model - plan.zmp_three_mass)[k:k1]
     window = SimpleNamespace(t=plan.t[k:k1])
     pelvis, q = _hip_and_joints(cfg, window, com, pos)
+    if moved:  # a moved foot within the legs' reach, the knee still bent (fastest.knee_margin)
+        from .fastest import _leg_limits
+
+        knee = _leg_limits(cfg)[1] * q[:, [3, 9]]
+        j, leg = np.unravel_index(int(np.argmin(knee)), knee.shape)
+        if knee[j, leg] < cfg.fastest.knee_margin_rad:
+            raise InfeasibleGait(
+                "leg reach: the knee nearly straight (fastest.knee_margin_rad)",
+                float(knee[j, leg]),
+                cfg.fastest.knee_margin_rad,
+                "rad",
+                f"{('left', 'right')[leg]} knee at t = {plan.t[k + j]:.3f} s: the moved "
+                "foothold is out of reach",
+            )
     sub = [
         dataclasses.replace(sw, k0=sw.k0 - k)
         for i, sw in enumerate(tl2.swings)
@@ -572,6 +628,7 @@ def _replan(
             "horizon_swings": horizon,
             "dcm_error_m": dxi0.tolist(),
             "zmp_offset_p0_m": p0.tolist(),
+            "dcm_error_left_m": (dxi0 - (dc[0] + dv[0] / omega)).tolist(),
             "dcm_gain_per_s": kgain,
             "footholds_moved": moved,
             "swings_resolved": sorted(solved_any),
@@ -609,4 +666,64 @@ def _replan(
         zmp_three_mass=zmp_3m,
         mz_three_mass=mz_3m,
     )
-    return _Replan(frag, k, tl2)
+    return Replanned(frag, k, tl2)
+
+
+_SERIES = (
+    "t",
+    "com",
+    "com_vel",
+    "com_acc",
+    "zmp_ref",
+    "zmp_pend_ref",
+    "zmp_pend",
+    "zmp_model",
+    "ankle_left",
+    "ankle_right",
+    "ankle_acc_left",
+    "ankle_acc_right",
+    "pelvis",
+    "support",
+    "mz_required",
+    "mz_pend",
+    "t_fcri",
+    "q",
+    "zmp_three_mass",
+    "mz_three_mass",
+)
+
+
+def splice(plan: GaitPlan, part: GaitPlan, timeline: Timeline) -> GaitPlan:
+    """The whole walk: ``plan`` up to the first sample of ``part`` (a replan of the rest of
+    it, ``horizon=None``), then ``part``; ``timeline`` is the walk's with the moved footholds
+    (:func:`antislip.footsteps.move_footholds`). What a closed loop replans again."""
+    k = part.summary["replan"]["k0"]
+    if k + part.t.size != plan.t.size:
+        raise ValueError("splice: the part must run to the end of the walk (horizon=None)")
+    arrays = {}
+    for name in _SERIES:
+        a, b = getattr(plan, name), getattr(part, name)
+        arrays[name] = None if a is None or b is None else np.concatenate([a[:k], b])
+    summary = {**plan.summary, "replans": plan.summary.get("replans", 0) + 1}
+    return dataclasses.replace(plan, **arrays, timeline=timeline, summary=summary)
+
+
+def window(plan: GaitPlan, a: int, b: int) -> GaitPlan:
+    """Samples a..b−1 of a whole-walk plan as a plan (its timeline holds the swings inside,
+    re-indexed), e.g. for the simulator's feed-forward of a replanned stretch."""
+    tl = plan.timeline
+    swings = tuple(
+        dataclasses.replace(sw, k0=sw.k0 - a) for sw in tl.swings if sw.k0 >= a and sw.k0 + sw.n < b
+    )
+    sub = Timeline(
+        t=tl.t[a:b],
+        dt=tl.dt,
+        support=tl.support[a:b],
+        swings=swings,
+        p_world_ankle_static=tl.p_world_ankle_static[:, a:b],
+        zmp_knots=tl.zmp_knots,
+        t_ss=tl.t_ss,
+        t_ds=tl.t_ds,
+    )
+    arrays = {n: None if getattr(plan, n) is None else getattr(plan, n)[a:b] for n in _SERIES}
+    return dataclasses.replace(plan, **arrays, timeline=sub, summary={**plan.summary})

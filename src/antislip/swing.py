@@ -417,7 +417,8 @@ def least_acceleration_x(
         return float(h.sum() - lam @ b)
 
     G = basis @ basis.T
-    lam = np.linalg.solve(G, b)  # the unconstrained optimum: right when no bound is active
+    # the unconstrained optimum (right when no bound is active; least squares: n may be 1)
+    lam = np.linalg.lstsq(G, b, rcond=None)[0]
     f = None
     tol = 1e-13 * max(1.0, float(np.abs(b).max()))
     for _ in range(100):
@@ -428,7 +429,7 @@ def least_acceleration_x(
             break
         free = (s > -a_dn) & (s < a_up)
         H = (basis[:, free] @ basis[:, free].T) + 1e-12 * np.diag(1.0 / scale**2)
-        step = -np.linalg.solve(H, grad)
+        step = -np.linalg.lstsq(H, grad, rcond=None)[0]
         if f is None:
             f = dual(lam)
         t = 1.0

@@ -251,7 +251,18 @@ def simulate(
             position_time=sim.estimator.position_time,
             contact_force_n=st.contact_force_n,
         )
-        ctrl = Stabilizer(plan, ref, est, cfg, n_max, sole_polygon)
+
+        def reference_of(part: GaitPlan):  # a replanned stretch's feed-forward and Jacobians
+            return joint_reference(
+                part,
+                nominal,
+                feedforward_mode=sim.feedforward,
+                compensate_pads=pads_used,
+                kp=sim.kp,
+                kv=sim.kv,
+            )
+
+        ctrl = Stabilizer(plan, ref, est, cfg, n_max, sole_polygon, reference_of)
     else:
         n_max = n_plan
         ctrl = OpenLoopPlayback(ref)
@@ -281,9 +292,10 @@ def simulate(
     if progress is not None:
         progress((int(rec.plan_index[-1]) + 1) / n_plan if n else 0.0)
 
+    played = getattr(ctrl, "plan", plan)  # the walk as replanned at its touch-downs
     metrics, series = compute_metrics(
         rec,
-        plan,
+        played,
         sole_polygon=sole_polygon,
         rbar_m=sole_mean_radius(sole),
         joint_names=names,
@@ -304,7 +316,18 @@ def simulate(
             float(np.sqrt(np.mean(dth**2))) if dth.size else 0.0
         )
         metrics["plan_waits"] = int(np.sum(np.diff(log["waiting"].astype(int)) == 1))
-    q_plan = np.asarray(plan.q)[rec.plan_index]
+    replans = getattr(ctrl, "replans", None)
+    metrics["step_adjustment"] = bool(stabilized and sim.step_adjustment)
+    if replans is not None and metrics["step_adjustment"]:
+        steps = np.array([r["step_m"] for r in replans if r["step_m"] is not None]).reshape(-1, 2)
+        metrics["replans"] = len(replans)
+        metrics["replans_failed"] = sum(r["failed"] is not None for r in replans)
+        metrics["steps_adjusted"] = int(np.sum(np.any(steps != 0.0, axis=1)))
+        metrics["step_adjustment_max_m"] = (
+            np.max(np.abs(steps), axis=0).tolist() if steps.size else [0.0, 0.0]
+        )
+        metrics["replan_log"] = replans
+    q_plan = np.asarray(played.q)[rec.plan_index]
     sim_time = n * dt
     metrics.update(
         {

@@ -56,6 +56,20 @@ heading.
    the other foot carries ``liftoff_load_fraction`` of the measured weight: until then the
    plan's clock waits (at most ``liftoff_wait_max`` per lift-off).
 
+7. **Replanning and step adjustment** (``sim.step_adjustment``). At each planned touch-down
+   the rest of the walk is replanned from the estimated DCM ξ̂ (:func:`antislip.replan.replan`:
+   the plan's CoM position, the velocity that gives ξ̂; replanning from the estimated position
+   too would step the joint targets by the position error). The replan's ZMP offset is the DCM
+   law of item 1 planned ahead, with the same k_ξ. When the DCM error is more than the sole
+   can take, ``step_ankle_share`` of the room between the ankle and the sole's edge (less
+   ``zmp_margin``, in the pendulum's units), the next foothold moves by the rest of it as it
+   will have grown by that foot's touch-down, e^{ωT} (capture-point step adjustment,
+   Englsberger 2015; Khadiv et al. 2016). Every later foothold moves with it. The change is
+   clipped to ``step_change_max`` and to the soles' clearance. A replan that the yaw limit or
+   the reach refuses is retried with half the step, a quarter, none; if all fail the plan is
+   kept. The feed-forward and the ankle Jacobians are recomputed from the touch-down to the one
+   after next (the next replan comes first).
+
 The rate of the corrections is not fed to the servos' damping: a step in them (at a
 touch-down, a re-anchoring) would become a torque spike of kv·Δq/dt.
 The corrections reach the joints by differential inverse kinematics about the planned
@@ -67,11 +81,15 @@ world frame, mapped onto the estimated world by the support-foot anchor W (x, y,
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 from ..config import Config
+from ..errors import InfeasibleGait, UnreachablePose
 from ..planner import GaitPlan
+from ..replan import CoMState, replan_walk, splice, window
+from ..swing import landing_samples
 from .controllers import JointReference
 from .estimator import StateEstimator
 from .sensors import SensorReading
@@ -79,6 +97,8 @@ from .sensors import SensorReading
 __all__ = ["Stabilizer", "LOG_NAMES"]
 
 SWING_SETTLE_S = 0.03  # [s] time constant that clears a lifted foot's offsets
+REPLAN_GAP_S = 0.05  # [s] after a replan, the next one a push triggers waits at least this
+PUSH_CONFIRM_S = 0.02  # [s] how long the DCM error must exceed the sole's share to be a push
 #: the stabilizer's own time series (``SimResult.controller``): name -> shape of one sample
 LOG_NAMES = {
     "zmp_desired": (2,),
@@ -116,6 +136,9 @@ class Stabilizer:
         sole_polygon: (k, 2) the sole's contact area in the left ankle's frame, m (the
             right foot's is its mirror image); the desired CoP stays in its bounding box
             shrunk by ``sim.stabilizer.zmp_margin``.
+        reference_of: the joint reference of a stretch of a plan (feed-forward, Jacobians),
+            for the replanned stretches; ``None`` (or ``sim.step_adjustment: false``): no
+            replanning.
     """
 
     name = "stabilized"
@@ -128,6 +151,7 @@ class Stabilizer:
         cfg: Config,
         n_max: int,
         sole_polygon: np.ndarray,
+        reference_of: Callable[[GaitPlan], JointReference] | None = None,
     ) -> None:
         st = cfg.sim.stabilizer
         r = cfg.robot
@@ -187,6 +211,34 @@ class Stabilizer:
         self.W = (0.0, 0.0, 1.0, 0.0)  # plan -> estimated world: tx, ty, cos yaw, sin yaw
         self.k = 0
         self._log = np.full((n_max, _LOG_SIZE), np.nan)
+        # replanning at the touch-downs (item 7)
+        self.plan = plan  # the walk as played, and planned ahead
+        self.reference_of = reference_of if cfg.sim.step_adjustment else None
+        # mid-way through each double support: both feet carry, the estimate has settled
+        n_mid = max(int(round(plan.timeline.t_ds / dt)) // 2, 1)
+        self.replan_at = (
+            {sw.k0 + sw.n + n_mid: s for s, sw in enumerate(self.swings)}
+            if self.reference_of
+            else {}
+        )
+        self.over = 0  # control steps the DCM error has been more than the sole can take
+        if self.reference_of is not None:
+            self.u_move, self.u_wait = self.u_move.copy(), self.u_wait.copy()
+            self.jinv = self.jinv.copy()
+            self.ankle_xy = self.ankle_xy.copy()
+        self.ref_valid = self.n  # the joint reference is the plan's up to here
+        self.k_dcm = st.dcm_gain if st.dcm_gain > 0 else 1e-3
+        self.step_max = st.step_change_max
+        # the DCM error the replanned ZMP offset takes (pendulum units), per axis
+        room = np.array([min(x1 - 0.0, 0.0 - x0), min(y1 - 0.0, 0.0 - y0)]) - st.zmp_margin
+        self.xi_room = np.maximum(room, 0.0) * st.step_ankle_share / self.m_ratio
+        self.xi_room /= 1.0 + self.k_dcm / self.omega
+        self.sole_width = float(y1 - y0)
+        self.replans: list[dict] = []
+        self.last_replan = -(10**9)
+        self.replan_gap = int(round(REPLAN_GAP_S / dt))
+        self.confirm = max(int(round(PUSH_CONFIRM_S / dt)), 1)
+        self.n_land = landing_samples(cfg.gait.landing_time, dt)
 
     # ------------------------------------------------------------------ helpers
     def _anchor(self, leg: int, p_world_ankle, R_world_foot: np.ndarray, j: int) -> None:
@@ -200,6 +252,92 @@ class Stabilizer:
             c,
             s,
         )
+
+    def _replan(self, j: int, c: tuple[float, float], v: tuple[float, float], s: int) -> None:
+        """Item 7 at plan sample j, from the estimated CoM (c, v), plan frame: the foothold of
+        swing s may move (the next swing at a touch-down, the one in the air after a push)."""
+        dt, om = self.dt, self.omega
+        xi = np.array([c[0] + v[0] / om, c[1] + v[1] / om])
+        cref, vref = np.array(self.com[j]), np.array(self.com_vel[j])
+        dxi = xi - (cref + vref / om)
+        swings = self.plan.timeline.swings
+        step = np.zeros(2)
+        nxt = swings[s] if s < len(swings) else None
+        if nxt is not None:
+            excess = dxi - np.clip(dxi, -self.xi_room, self.xi_room)
+            grow = math.exp(om * (nxt.k0 + nxt.n - j) * dt)
+            step = np.clip(excess * grow, -self.step_max, self.step_max)
+            step[1] = self._clear(nxt, step[1])
+        state = CoMState.from_dcm(self.plan, float(self.plan.t[j]), xi)
+        res, why, d, tried = None, "", step.copy(), 0
+        scales = [0.5, 0.25, 0.0]
+        while res is None and tried < 6:
+            tried += 1
+            fh = [nxt.p_to[:2] + d] if d.any() else None
+            try:
+                res = replan_walk(
+                    self.plan, float(self.plan.t[j]), state, fh, None, self.k_dcm, clip_zmp=True
+                )
+                step = d
+            except (InfeasibleGait, UnreachablePose) as exc:
+                why = str(exc)
+                if nxt is None:
+                    break
+                if (
+                    isinstance(exc, InfeasibleGait)
+                    and "travel" in exc.limit
+                    and (math.isfinite(exc.available))
+                ):
+                    # the slip limit bounds the swing's travel: land where it allows (1 mm in)
+                    d = d.copy()
+                    d[0] += (
+                        exc.available
+                        - exc.required
+                        - math.copysign(1e-3, exc.required - exc.available)
+                    )
+                    d[0] = float(np.clip(d[0], -self.step_max, self.step_max))
+                elif scales:
+                    d = step * scales.pop(0)
+                    d[1] = self._clear(nxt, d[1])
+                else:
+                    break
+        self.replans.append(
+            {
+                "t_s": float(self.plan.t[j]),
+                "dcm_error_m": dxi.tolist(),
+                "step_m": step.tolist() if res is not None else None,
+                "failed": None if res is not None else why,
+            }
+        )
+        if res is None:
+            return
+        p = self.plan = splice(self.plan, res.plan, res.timeline)
+        self.com[j:] = p.com[j:, :2].tolist()
+        self.com_vel[j:] = p.com_vel[j:, :2].tolist()
+        self.zmp_ref[j:] = p.zmp_ref[j:].tolist()
+        self.ankle_xy[:, j:] = np.stack([p.ankle_left[j:, :2], p.ankle_right[j:, :2]])
+        self.ankle_acc[j:] = np.stack([p.ankle_acc_left[j:], p.ankle_acc_right[j:]], axis=1)
+        self._reference_from(j)
+
+    def _clear(self, sw, dy: float) -> float:
+        """A lateral foothold change dy of swing sw, limited so its sole clears the support
+        sole by 5 mm."""
+        side = 1.0 if sw.leg == 0 else -1.0  # the left foot lands left of its support
+        gap_min = self.sole_width + 0.005
+        if side * (sw.p_to[1] + dy - sw.p_support[1]) < gap_min:
+            return float(sw.p_support[1] + side * gap_min - sw.p_to[1])
+        return float(dy)
+
+    def _reference_from(self, j: int) -> None:
+        """The joint reference of samples j up to the touch-down after the next one."""
+        tds = [sw.k0 + sw.n for sw in self.plan.timeline.swings if sw.k0 + sw.n > j]
+        end = tds[1] + 1 if len(tds) > 1 else self.n
+        a = max(j - 2, 0)  # two samples before: central differences at j (the feed-forward)
+        ref = self.reference_of(window(self.plan, a, end))
+        self.u_move[j:end] = ref.u[j - a :]
+        self.u_wait[j:end] = ref.u_hold[j - a :]
+        self.jinv[j:end] = ref.jac_inv[j - a :]
+        self.ref_valid = end
 
     # ------------------------------------------------------------------ interface
     @property
@@ -249,6 +387,30 @@ class Stabilizer:
         vwy = vb[1] + om[2] * oc[0] - om[0] * oc[2]
         cx, cy = cw * (cwx - tx) + sw_ * (cwy - ty), -sw_ * (cwx - tx) + cw * (cwy - ty)
         vx, vy = cw * vwx + sw_ * vwy, -sw_ * vwx + cw * vwy
+        ccx0, ccy0 = self.com[j]
+        if j in self.replan_at and not waiting:  # a planned touch-down: the next swing's foothold
+            self._replan(j, (cx, cy), (vx, vy), self.replan_at.pop(j) + 1)
+            self.last_replan = j
+        elif self.reference_of is not None and swing_of[0] + swing_of[1] >= -1:
+            # single support: a DCM error more than the sole can take for PUSH_CONFIRM_S is a
+            # push: the foot in the air moves (while it still moves forward)
+            s_air = max(swing_of)
+            sw_air = self.swings[s_air]
+            ex = abs(cx - ccx0 + (vx - self.com_vel[j][0]) / self.omega) - self.xi_room[0]
+            ey = abs(cy - ccy0 + (vy - self.com_vel[j][1]) / self.omega) - self.xi_room[1]
+            self.over = self.over + 1 if (ex > 0 or ey > 0) else 0
+            if (
+                self.over >= self.confirm
+                and j - self.last_replan >= self.replan_gap
+                and j < sw_air.k0 + sw_air.n - self.n_land - self.confirm  # still moving
+            ):
+                self._replan(j, (cx, cy), (vx, vy), s_air)
+                self.last_replan = j
+                self.over = 0
+        else:
+            self.over = 0
+        if j >= self.ref_valid and self.reference_of is not None:
+            self._reference_from(j)  # after a replan the rest is the replanned walk's
         rvx, rvy = (0.0, 0.0) if waiting else self.com_vel[j]
         ccx, ccy = self.com[j]
         dcx, dcy = cx - ccx, cy - ccy
