@@ -38,3 +38,21 @@ def test_static_legs_shift_the_pendulum_reference_by_the_lever_rule():
     legs_a = [np.zeros((1, 3))] * 2
     pend = compensated_pendulum_zmp(ref, 50.0, [10.0, 10.0], legs_p, legs_a, G)
     np.testing.assert_allclose(pend, [[-20 * 0.2 / 50, 0.0]], atol=EXACT)
+
+
+def test_the_x_only_compensation_is_the_whole_ones_x_exactly():
+    """``_compensated_x`` from ``_leg_factors`` (the planner's later fixed-point rounds):
+    bit for bit the x row of ``compensated_pendulum_zmp``."""
+    from antislip.zmp import _compensated_x, _leg_factors
+
+    rng = np.random.default_rng(3)
+    n = 1000
+    ref = rng.normal(size=(n, 2))
+    pos = [rng.normal(size=(n, 3)), rng.normal(size=(n, 3))]
+    acc = [rng.normal(size=(n, 3)), rng.normal(size=(n, 3))]
+    whole = compensated_pendulum_zmp(ref, 38.0, [5.0, 6.0], pos, acc, 9.81)
+    factors = _leg_factors([5.0, 6.0], pos, acc, 9.81)
+    x = _compensated_x(
+        ref[:, 0], 38.0, factors, [p[:, 0] for p in pos], [a[:, 0] for a in acc], 9.81
+    )
+    assert np.array_equal(x, whole[:, 0])

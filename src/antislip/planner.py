@@ -42,7 +42,7 @@ from .swing import (
     swing_z,
 )
 from .three_mass import point_mass_moment, zmp_of_point_masses
-from .zmp import compensated_pendulum_zmp, reference_zmp
+from .zmp import _compensated_x, _leg_factors, compensated_pendulum_zmp, reference_zmp
 
 __all__ = [
     "GaitPlan",
@@ -375,15 +375,32 @@ def _three_mass_stage(
         if st is None or not _FAST:
             pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
             st = preview_track(gains, pend_ref)  # (N, 4, 2)
+            if _FAST and not fixed_ref:  # what the later rounds' x-only reference reuses
+                legs_yz = (pos[..., 1:].copy(), acc[..., 1:].copy())
+                factors = _leg_factors([r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g)
         elif not fixed_ref:
-            # The swing's y, z and ÿ = 0 do not change between rounds, so neither does the
-            # reference's y: only x is tracked again (the check keeps this exact).
-            new_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
-            if np.array_equal(new_ref[:, 1], pend_ref[:, 1]):
-                st[:, :, 0] = preview_track(gains, new_ref[:, 0])
+            # The swing's y, z and ÿ = 0 do not change between rounds (checked), so neither
+            # do the reference's y nor the legs' factors in its x: only x is compensated and
+            # tracked again, with the same arithmetic as the whole reference (so exactly).
+            if np.array_equal(pos[..., 1:], legs_yz[0]) and np.array_equal(
+                acc[..., 1:], legs_yz[1]
+            ):
+                x = _compensated_x(
+                    zmp_ref[:, 0],
+                    r.m_pend,
+                    factors,
+                    [pos[0, :, 0], pos[1, :, 0]],
+                    [acc[0, :, 0], acc[1, :, 0]],
+                    g,
+                )
+                if offset is not None:
+                    x = x + offset[:, 0]
+                pend_ref = pend_ref.copy()
+                pend_ref[:, 0] = x
+                st[:, :, 0] = preview_track(gains, x)
             else:
-                st = preview_track(gains, new_ref)
-            pend_ref = new_ref
+                pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
+                st = preview_track(gains, pend_ref)
         zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
         new = []
         for sw in tl.swings:

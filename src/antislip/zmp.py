@@ -61,3 +61,32 @@ def compensated_pendulum_zmp(
     for m, p, a in zip(leg_masses, p_world_legs, a_world_legs):
         corr += m * p[:, 2:3] * a[:, :2] - m * (g + a[:, 2:3]) * (p[:, :2] - r)
     return r + corr / (m_pend * g)
+
+
+def _leg_factors(
+    leg_masses: Sequence[float],
+    p_world_legs: Sequence[np.ndarray],
+    a_world_legs: Sequence[np.ndarray],
+    g: float,
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per leg, (m z, m (g + z̈)), each (N,): the factors of the leg's ẍ and x in the x row of
+    :func:`compensated_pendulum_zmp` (they hold while the legs' heights do not change)."""
+    return [
+        (m * p[:, 2], m * (g + a[:, 2])) for m, p, a in zip(leg_masses, p_world_legs, a_world_legs)
+    ]
+
+
+def _compensated_x(
+    zmp_ref_x: np.ndarray,
+    m_pend: float,
+    factors: Sequence[tuple[np.ndarray, np.ndarray]],
+    x_legs: Sequence[np.ndarray],
+    xdd_legs: Sequence[np.ndarray],
+    g: float,
+) -> np.ndarray:
+    """The x row of :func:`compensated_pendulum_zmp` from :func:`_leg_factors` and the legs' x
+    and ẍ, each (N,), m: the same operations in the same order, so the same values."""
+    corr = np.zeros_like(zmp_ref_x)
+    for (mz, mg), x, xdd in zip(factors, x_legs, xdd_legs):
+        corr += mz * xdd - mg * (x - zmp_ref_x)
+    return zmp_ref_x + corr / (m_pend * g)
