@@ -243,6 +243,7 @@ def _swing_tracks(
     lifts: dict[int, tuple],
     margin_nm: float,
     scale: list[float] | None = None,
+    into: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
     """Ankle positions and accelerations (2, N, 3) with every swing filled in; T_fcri (N,).
 
@@ -251,14 +252,21 @@ def _swing_tracks(
     multibody rounds shrink each swing's acceleration bounds by a factor ``scale[i]`` ≤ 1.
     The forward motion takes the first n − n_land intervals of each swing; the foot then holds
     its foothold's x through the landing phase.
+
+    ``into``: the (pos, acc, T_fcri) this function returned for the same plan (another
+    M_z^pend): only the swings' x and ẍ are rewritten, in place (y, z, z̈ and T_fcri do not
+    depend on M_z^pend); the values are those of a fresh call.
     """
     scale = scale or [1.0] * len(tl.swings)
     r = cfg.robot
     dt = tl.dt
     n_land = landing_samples(cfg.gait.landing_time, dt)
-    pos = tl.p_world_ankle_static.copy()
-    acc = np.zeros_like(pos)
-    tf_all = np.full(tl.t.size, tf_rest)
+    if into is None:
+        pos = tl.p_world_ankle_static.copy()
+        acc = np.zeros_like(pos)
+        tf_all = np.full(tl.t.size, tf_rest)
+    else:
+        pos, acc, tf_all = into
     profiles: dict[int, object] = {}
     if cfg.gait.swing_x == "friction":
         by_n: dict[int, list[int]] = {}
@@ -292,12 +300,15 @@ def _swing_tracks(
         slx = slice(sw.k0, sw.k0 + n - n_land + 1)
         pos[sw.leg, sl, 0] = sw.p_to[0]  # the landing phase holds the foothold's x
         pos[sw.leg, slx, 0] = sw.p_from[0] + sx.x
-        pos[sw.leg, sl, 2] = sw.p_from[2] + z
         acc[sw.leg, sl, 0] = 0.0
         acc[sw.leg, slx, 0] = sx.a
-        acc[sw.leg, sl, 2] = zdd
-        acc[sw.leg, sw.k0 + n] = 0.0
-        tf_all[sw.k0 : sw.k0 + n] = tf[:-1]
+        if into is None:
+            pos[sw.leg, sl, 2] = sw.p_from[2] + z
+            acc[sw.leg, sl, 2] = zdd
+            acc[sw.leg, sw.k0 + n] = 0.0
+            tf_all[sw.k0 : sw.k0 + n] = tf[:-1]
+        else:
+            acc[sw.leg, sw.k0 + n, 0] = 0.0
         info.append({"t_ac_s": sx.t_ac, "t_de_s": sx.t_de})
     return pos, acc, tf_all, info
 
@@ -370,37 +381,35 @@ def _three_mass_stage(
     iterations, change = 0, float("inf")
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
         if not (_FAST and fixed_ref and iterations == 1 and max_iter > 1):
-            # (the uncompensated first round only needs the preview's M_z^pend)
-            pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
+            # (the uncompensated first round only needs the preview's M_z^pend; later rounds
+            # rewrite only the swings' x and ẍ of the first round's arrays)
+            into = (pos, acc, tf_all) if _FAST and pos is not None else None
+            pos, acc, tf_all, info = _swing_tracks(
+                cfg, tl, mz_sw, tf_rest, lifts, margin, scale, into=into
+            )
         if st is None or not _FAST:
             pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
             st = preview_track(gains, pend_ref)  # (N, 4, 2)
-            if _FAST and not fixed_ref:  # what the later rounds' x-only reference reuses
-                legs_yz = (pos[..., 1:].copy(), acc[..., 1:].copy())
+            if _FAST and not fixed_ref:  # the legs' factors in the later rounds' x
                 factors = _leg_factors([r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g)
         elif not fixed_ref:
-            # The swing's y, z and ÿ = 0 do not change between rounds (checked), so neither
-            # do the reference's y nor the legs' factors in its x: only x is compensated and
-            # tracked again, with the same arithmetic as the whole reference (so exactly).
-            if np.array_equal(pos[..., 1:], legs_yz[0]) and np.array_equal(
-                acc[..., 1:], legs_yz[1]
-            ):
-                x = _compensated_x(
-                    zmp_ref[:, 0],
-                    r.m_pend,
-                    factors,
-                    [pos[0, :, 0], pos[1, :, 0]],
-                    [acc[0, :, 0], acc[1, :, 0]],
-                    g,
-                )
-                if offset is not None:
-                    x = x + offset[:, 0]
-                pend_ref = pend_ref.copy()
-                pend_ref[:, 0] = x
-                st[:, :, 0] = preview_track(gains, x)
-            else:
-                pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
-                st = preview_track(gains, pend_ref)
+            # The swing's y, z and ÿ = 0 do not change between rounds (_swing_tracks rewrites
+            # only x and ẍ), so neither do the reference's y nor the legs' factors in its x:
+            # only x is compensated and tracked again, with the same arithmetic as the whole
+            # reference (so exactly).
+            x = _compensated_x(
+                zmp_ref[:, 0],
+                r.m_pend,
+                factors,
+                [pos[0, :, 0], pos[1, :, 0]],
+                [acc[0, :, 0], acc[1, :, 0]],
+                g,
+            )
+            if offset is not None:
+                x = x + offset[:, 0]
+            pend_ref = pend_ref.copy()
+            pend_ref[:, 0] = x
+            st[:, :, 0] = preview_track(gains, x)
         zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
         new = []
         for sw in tl.swings:
