@@ -86,14 +86,15 @@ def _root_increasing_rows(f, lo: np.ndarray, hi: np.ndarray, levels: int = 4, pt
     """
     unit = np.linspace(0.0, 1.0, pts)
     m = lo.size
-    r = np.arange(m)
+    at = np.arange(m) * pts  # row starts of a flattened (m, pts) grid
     ylo = yhi = None
     for _ in range(levels):
         x = lo[:, None] + (hi - lo)[:, None] * unit
         y = f(x)
-        i = np.clip((y < 0).sum(axis=1), 1, pts - 1)
-        lo, hi = x[r, i - 1], x[r, i]
-        ylo, yhi = y[r, i - 1], y[r, i]
+        i = np.minimum(np.maximum(np.count_nonzero(y < 0, axis=1), 1), pts - 1) + at
+        xf, yf = x.ravel(), y.ravel()
+        lo, hi = xf[i - 1], xf[i]
+        ylo, yhi = yf[i - 1], yf[i]
     ylo = np.minimum(ylo, 0.0)
     yhi = np.maximum(yhi, 0.0)
     den = np.where(yhi > ylo, yhi - ylo, 1.0)
@@ -112,36 +113,67 @@ class _BangRows:
         m, n = a_up.shape
         self.m, self.n, self.dt = m, n, dt
         self.rows = np.arange(m)[:, None]
+        self.base = self.rows * (n + 1)  # row starts in the flattened (m, n + 1) tables
         w = n - np.arange(n) - 0.5  # weight of an interval's acceleration in the end position
-        z = np.zeros((m, 1))
-        self.v_up = np.hstack([z, np.cumsum(a_up, axis=1)]) * dt
-        self.x_up = np.hstack([z, np.cumsum(a_up * w, axis=1)]) * dt * dt
-        v_dn = np.hstack([z, np.cumsum(a_dn[:, ::-1], axis=1)]) * dt
-        self.x_dn = np.hstack([z, np.cumsum((a_dn * w)[:, ::-1], axis=1)]) * dt * dt
+
+        def table(a: np.ndarray, scale: float) -> np.ndarray:  # [0, cumsum(a)] * scale
+            out = np.empty((m, n + 1))
+            out[:, 0] = 0.0
+            np.cumsum(a, axis=1, out=out[:, 1:])
+            out *= scale
+            return out
+
+        self.v_up = table(a_up, dt)
+        x_up = table(a_up * w, dt)
+        x_up *= dt
+        self.x_up = x_up
+        v_dn = table(a_dn[:, ::-1], dt)
+        x_dn = table((a_dn * w)[:, ::-1], dt)
+        x_dn *= dt
+        self.x_dn = x_dn
         # Row-wise inverse of the increasing v_dn: normalise each row to [0, 1], offset it by
         # its row index, and one global searchsorted serves every row.
         self.scale = v_dn[:, -1:]
         self.flat = (v_dn / self.scale + self.rows).ravel()
+        self._v_up, self._x_up, self._x_dn = self.v_up.ravel(), x_up.ravel(), x_dn.ravel()
 
-    def _lin(self, table: np.ndarray, s: np.ndarray) -> np.ndarray:  # uniform-grid interp
-        s = np.clip(s, 0.0, self.n)
+    def _at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Flat indices of the samples left and right of s (in samples), and the weights."""
+        s = np.minimum(np.maximum(s, 0.0), self.n)
         i = np.minimum(s.astype(int), self.n - 1)
         f = s - i
-        return table[self.rows, i] * (1 - f) + table[self.rows, i + 1] * f
+        k = i + self.base
+        return k, 1 - f, f
+
+    def _lin(self, table: np.ndarray, s: np.ndarray) -> np.ndarray:  # uniform-grid interp
+        k, g, f = self._at(s)
+        flat = table.ravel()
+        return flat[k] * g + flat[k + 1] * f
+
+    def _tau_of_v(self, v: np.ndarray) -> np.ndarray:
+        """Braking time that cancels the velocity v (m, p), s."""
+        n, base = self.n, self.base
+        q = np.minimum(v / self.scale, 1.0) + self.rows
+        j = np.searchsorted(self.flat, q.ravel()).reshape(q.shape) - base
+        j = np.minimum(np.maximum(j, 1), n) + base
+        lo = self.flat[j - 1]
+        hi = self.flat[j]
+        up = hi > lo
+        f = np.where(up, (q - lo) / np.where(up, hi - lo, 1.0), 0.0)
+        return (j - base - 1 + f) * self.dt
 
     def tau_of(self, t1: np.ndarray) -> np.ndarray:
         """Braking time that cancels the velocity gained by accelerating until t1, s."""
-        n, rows = self.n, self.rows
-        q = np.minimum(self._lin(self.v_up, t1 / self.dt) / self.scale, 1.0) + rows
-        j = np.clip(np.searchsorted(self.flat, q.ravel()).reshape(q.shape) - rows * (n + 1), 1, n)
-        lo = self.flat[rows * (n + 1) + j - 1]
-        hi = self.flat[rows * (n + 1) + j]
-        f = np.where(hi > lo, (q - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
-        return (j - 1 + f) * self.dt
+        k, g, f = self._at(t1 / self.dt)
+        return self._tau_of_v(self._v_up[k] * g + self._v_up[k + 1] * f)
 
     def distance(self, t1: np.ndarray) -> np.ndarray:
         """Travel, rest to rest, when accelerating until t1 (then coasting and braking), m."""
-        return self._lin(self.x_up, t1 / self.dt) - self._lin(self.x_dn, self.tau_of(t1) / self.dt)
+        k, g, f = self._at(t1 / self.dt)
+        tau = self._tau_of_v(self._v_up[k] * g + self._v_up[k + 1] * f)
+        x_up = self._x_up[k] * g + self._x_up[k + 1] * f
+        k, g, f = self._at(tau / self.dt)
+        return x_up - (self._x_dn[k] * g + self._x_dn[k + 1] * f)
 
     def t1_bang_bang(self) -> np.ndarray:
         """Switching time of the pure bang-bang profile (no coast), per row, s."""
@@ -214,8 +246,8 @@ def bang_coast_bang_batch(
     t1 = np.where(d <= 0, 0.0, t1)
     tau = b.tau_of(t1[:, None])[:, 0]
     k = np.arange(n)
-    alpha = np.clip(t1[:, None] / dt - k, 0.0, 1.0)
-    beta = np.clip(tau[:, None] / dt - (n - 1 - k), 0.0, 1.0)
+    alpha = np.minimum(np.maximum(t1[:, None] / dt - k, 0.0), 1.0)
+    beta = np.minimum(np.maximum(tau[:, None] / dt - (n - 1 - k), 0.0), 1.0)
     u = a_up * alpha - a_dn * beta
     z = np.zeros((m, 1))
     v = np.hstack([z, np.cumsum(u, axis=1) * dt])
