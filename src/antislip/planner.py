@@ -35,7 +35,6 @@ from .lipm import cart_table_zmp, mz_pend
 from .preview import preview_gains, preview_track
 from .provenance import provenance
 from .swing import (
-    acceleration_bounds,
     bang_coast_bang_batch,
     landing_samples,
     quartic_x,
@@ -275,18 +274,15 @@ def _swing_tracks(
         for n, idx in by_n.items():
             n_x = n - n_land
             tf = lifts[n][2][:n_x] - margin_nm
-            bounds = [
-                tuple(
-                    scale[i] * b
-                    for b in acceleration_bounds(
-                        tf, mz_pend_swings[i][:n_x], r.m_leg, tl.swings[i].dy
-                    )
-                )
-                for i in idx
-            ]
+            # acceleration_bounds for every swing of the group at once (the same arithmetic)
+            dy = np.array([tl.swings[i].dy for i in idx])[:, None]
+            sgn = np.where(dy > 0, 1.0, -1.0)
+            k = r.m_leg * np.abs(dy)
+            mz = np.array([mz_pend_swings[i][:n_x] for i in idx])
+            sc = np.array([float(scale[i]) for i in idx])[:, None]
             res = bang_coast_bang_batch(
-                np.array([b[0] for b in bounds]),
-                np.array([b[1] for b in bounds]),
+                sc * ((tf + sgn * mz) / k),
+                sc * ((tf - sgn * mz) / k),
                 np.array([tl.swings[i].distance for i in idx]),
                 dt,
             )
