@@ -135,15 +135,29 @@ class _BangRows:
         # its row index, and one global searchsorted serves every row.
         self.scale = v_dn[:, -1:]
         self.flat = (v_dn / self.scale + self.rows).ravel()
-        self._v_up, self._x_up, self._x_dn = self.v_up.ravel(), x_up.ravel(), x_dn.ravel()
+
+        # Flat copies for the gathers: each table, and each shifted by one entry (the right
+        # end of an interval at the index of its left end; ``flat``: the entry before).
+        def ends(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            t = t.ravel()
+            return t, np.append(t[1:], 0.0)
+
+        self._v_up, self._v_up_r = ends(self.v_up)
+        self._x_up, self._x_up_r = ends(x_up)
+        self._x_dn, self._x_dn_r = ends(x_dn)
+        self._flat_l = np.roll(self.flat, 1)
+        self._rows_f = self.rows.astype(float)
+        self._j_lo, self._j_hi = self.base + 1, self.base + n  # clip range of flat indices
+        f2 = self.flat.reshape(m, n + 1)
+        self._all_up = bool(np.all(f2[:, 1:] > f2[:, :-1]))  # no equal neighbours in a row
 
     def _at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Flat indices of the samples left and right of s (in samples), and the weights."""
+        """Flat index of the sample left of s (in samples), and the weights of it and of the
+        sample right of it."""
         s = np.minimum(np.maximum(s, 0.0), self.n)
         i = np.minimum(s.astype(int), self.n - 1)
         f = s - i
-        k = i + self.base
-        return k, 1 - f, f
+        return i + self.base, 1 - f, f
 
     def _lin(self, table: np.ndarray, s: np.ndarray) -> np.ndarray:  # uniform-grid interp
         k, g, f = self._at(s)
@@ -152,28 +166,30 @@ class _BangRows:
 
     def _tau_of_v(self, v: np.ndarray) -> np.ndarray:
         """Braking time that cancels the velocity v (m, p), s."""
-        n, base = self.n, self.base
-        q = np.minimum(v / self.scale, 1.0) + self.rows
-        j = np.searchsorted(self.flat, q.ravel()).reshape(q.shape) - base
-        j = np.minimum(np.maximum(j, 1), n) + base
-        lo = self.flat[j - 1]
+        q = np.minimum(v / self.scale, 1.0) + self._rows_f
+        j = np.searchsorted(self.flat, q.ravel()).reshape(q.shape)
+        j = np.minimum(np.maximum(j, self._j_lo), self._j_hi)
+        lo = self._flat_l[j]
         hi = self.flat[j]
-        up = hi > lo
-        f = np.where(up, (q - lo) / np.where(up, hi - lo, 1.0), 0.0)
-        return (j - base - 1 + f) * self.dt
+        if self._all_up:  # hi > lo everywhere: the guarded division below without its guard
+            f = (q - lo) / (hi - lo)
+        else:
+            up = hi > lo
+            f = np.where(up, (q - lo) / np.where(up, hi - lo, 1.0), 0.0)
+        return (j - self._j_lo + f) * self.dt
 
     def tau_of(self, t1: np.ndarray) -> np.ndarray:
         """Braking time that cancels the velocity gained by accelerating until t1, s."""
         k, g, f = self._at(t1 / self.dt)
-        return self._tau_of_v(self._v_up[k] * g + self._v_up[k + 1] * f)
+        return self._tau_of_v(self._v_up[k] * g + self._v_up_r[k] * f)
 
     def distance(self, t1: np.ndarray) -> np.ndarray:
         """Travel, rest to rest, when accelerating until t1 (then coasting and braking), m."""
         k, g, f = self._at(t1 / self.dt)
-        tau = self._tau_of_v(self._v_up[k] * g + self._v_up[k + 1] * f)
-        x_up = self._x_up[k] * g + self._x_up[k + 1] * f
+        tau = self._tau_of_v(self._v_up[k] * g + self._v_up_r[k] * f)
+        x_up = self._x_up[k] * g + self._x_up_r[k] * f
         k, g, f = self._at(tau / self.dt)
-        return x_up - (self._x_dn[k] * g + self._x_dn[k + 1] * f)
+        return x_up - (self._x_dn[k] * g + self._x_dn_r[k] * f)
 
     def t1_bang_bang(self) -> np.ndarray:
         """Switching time of the pure bang-bang profile (no coast), per row, s."""
@@ -231,18 +247,28 @@ def bang_coast_bang_batch(
     b = _BangRows(a_up, a_dn, dt)
     m, n = a_up.shape
     t1_max = b.t1_bang_bang()
-    d_max = b.distance(t1_max[:, None])[:, 0]
-    if np.any(d > d_max * (1 + 1e-12)):
-        i = int(np.argmax(d - d_max))
-        raise InfeasibleGait(
-            "yaw friction (Eqs. 20-24): swing travel",
-            float(d[i]),
-            float(d_max[i]),
-            "m",
-            f"the swing of {n * dt:.4f} s is too short for this travel",
-        )
-    target = np.minimum(d, d_max)
-    t1 = _root_increasing_rows(lambda s: b.distance(s) - target[:, None], np.zeros(m), t1_max)
+    target = None
+
+    def excess(s: np.ndarray) -> np.ndarray:  # travel beyond min(D, d_max) at s
+        nonlocal target
+        dist = b.distance(s)
+        if target is None:
+            # The root finder's first grid ends at t1_max itself (0 + t1_max * 1.0), so its
+            # last column is d_max: the largest travel, checked before any root is used.
+            d_max = dist[:, -1]
+            if np.any(d > d_max * (1 + 1e-12)):
+                i = int(np.argmax(d - d_max))
+                raise InfeasibleGait(
+                    "yaw friction (Eqs. 20-24): swing travel",
+                    float(d[i]),
+                    float(d_max[i]),
+                    "m",
+                    f"the swing of {n * dt:.4f} s is too short for this travel",
+                )
+            target = np.minimum(d, d_max)
+        return dist - target[:, None]
+
+    t1 = _root_increasing_rows(excess, np.zeros(m), t1_max)
     t1 = np.where(d <= 0, 0.0, t1)
     tau = b.tau_of(t1[:, None])[:, 0]
     k = np.arange(n)
