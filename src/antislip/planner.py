@@ -375,6 +375,11 @@ def _three_mass_stage(
     st = pend_ref = zmp_pend = None
     pos = acc = tf_all = info = None
     iterations, change = 0, float("inf")
+    # the samples of every swing (its n + 1), one after the other, with its support ankle
+    sw_k = np.concatenate([np.arange(sw.k0, sw.k0 + sw.n + 1) for sw in tl.swings])
+    sw_o = np.concatenate([np.tile(sw.p_support[:2], (sw.n + 1, 1)) for sw in tl.swings])
+    sw_split = np.cumsum([sw.n + 1 for sw in tl.swings])[:-1]
+    mz_prev = np.concatenate(mz_sw)
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
         if not (_FAST and fixed_ref and iterations == 1 and max_iter > 1):
             # (the uncompensated first round only needs the preview's M_z^pend; later rounds
@@ -407,14 +412,12 @@ def _three_mass_stage(
             pend_ref[:, 0] = x
             st[:, :, 0] = preview_track(gains, x)
         zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
-        new = []
-        for sw in tl.swings:
-            sl = slice(sw.k0, sw.k0 + sw.n + 1)
-            new.append(mz_pend(r.m_pend, zmp_pend[sl], st[sl, 2, :], sw.p_support[None, :2]))
-        change = max(float(np.max(np.abs(a - b))) for a, b in zip(new, mz_sw))
+        # M_z^pend about each support ankle over its swing, every swing in one call
+        mz_all = mz_pend(r.m_pend, zmp_pend[sw_k], st[sw_k, 2, :], sw_o)
+        change = float(np.max(np.abs(mz_all - mz_prev)))
         if change < pl.mpend_tol:
             break  # the arrays of this round already satisfy the limit (margin >= change)
-        mz_sw = new
+        mz_sw, mz_prev = np.split(mz_all, sw_split), mz_all
     if pos is None:  # converged in the skipped first round: its swing, as the plain loop's
         pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
     if friction and change >= pl.mpend_tol:
