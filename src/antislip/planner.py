@@ -362,9 +362,11 @@ def _three_mass_stage(
     Round k solves every swing for the input M_z^pend_k, tracks the reference and computes
     M_z^pend_{k+1}; it stops when max |M_z^pend_{k+1} − M_z^pend_k| < ``planner.mpend_tol`` and
     returns round k's arrays (planned with a margin of that tolerance, so the limit holds for
-    the M_z^pend they produce). The reference's y is the same in every round (checked), so
-    rounds after the first track x alone; an uncompensated reference is tracked once, and its
-    first round (whose swing nothing reads) solves no swing.
+    the M_z^pend they produce). Rounds after the first rewrite only the swings' x and ẍ (y,
+    z, z̈ and T_fcri do not depend on M_z^pend), so the reference's y and the legs' factors in
+    its x are the first round's: they compensate and track x alone, with the same arithmetic
+    (so the same values); an uncompensated reference is tracked once, and its first round
+    (whose swing nothing reads) solves no swing.
     """
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity
