@@ -348,3 +348,31 @@ def test_fast_plan_equals_the_plans_before_it(robot, reference_checkout, tmp_pat
     ref = _plans_of(robot, tmp_path / "ref", env)
     fast = _plans_of(robot, tmp_path / "fast", {**os.environ, "PYTHONPATH": str(ROOT / "src")})
     _assert_same_plans(robot, fast, ref, load_config().planner.mpend_tol)
+
+
+@pytest.mark.parametrize("swing_x", ["friction", "quartic"])
+def test_swing_tracks_into_an_earlier_rounds_arrays_equal_a_fresh_call(swing_x):
+    """``_swing_tracks(..., into=...)`` (the fixed point's later rounds rewrite only the swings'
+    x and ẍ) gives bit for bit the arrays of a fresh call for the same M_z^pend."""
+    import antislip.planner as planner
+    from antislip.friction import t_fcri
+    from antislip.limits import sole_mean_radius
+
+    base = load_config(overrides={"gait.swing_x": swing_x})
+    p = plan(base)
+    cfg, tl, r = p.config, p.timeline, p.config.robot
+    rbar = sole_mean_radius(r.sole)
+    lifts = planner._lift_tables(cfg, tl, rbar)
+    g = cfg.planner.gravity
+    tf_rest = float(t_fcri(cfg.ground.mu_design, r.m_pend, r.m_leg, r.m_leg, 0.0, rbar, g))
+    rng = np.random.default_rng(0)
+    mz_a = [rng.uniform(-1, 1, sw.n + 1) for sw in tl.swings]
+    mz_b = [rng.uniform(-1, 1, sw.n + 1) for sw in tl.swings]
+    margin = cfg.planner.mpend_tol
+    first = planner._swing_tracks(cfg, tl, mz_a, tf_rest, lifts, margin)
+    fresh = planner._swing_tracks(cfg, tl, mz_b, tf_rest, lifts, margin)
+    into = planner._swing_tracks(cfg, tl, mz_b, tf_rest, lifts, margin, into=first[:3])
+    assert into[0] is first[0] and into[1] is first[1]  # rewritten in place
+    for a, b in zip(fresh[:3], into[:3]):
+        assert np.array_equal(a, b)
+    assert fresh[3] == into[3]
