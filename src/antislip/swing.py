@@ -87,14 +87,15 @@ def _root_increasing_rows(f, lo: np.ndarray, hi: np.ndarray, levels: int = 4, pt
     unit = np.linspace(0.0, 1.0, pts)
     m = lo.size
     at = np.arange(m) * pts  # row starts of a flattened (m, pts) grid
-    ylo = yhi = None
     for _ in range(levels):
         x = lo[:, None] + (hi - lo)[:, None] * unit
         y = f(x)
         i = np.minimum(np.maximum(np.count_nonzero(y < 0, axis=1), 1), pts - 1) + at
-        xf, yf = x.ravel(), y.ravel()
-        lo, hi = xf[i - 1], xf[i]
-        ylo, yhi = yf[i - 1], yf[i]
+        i0 = i - 1
+        xf = x.ravel()
+        lo, hi = xf[i0], xf[i]
+    yf = y.ravel()  # the last level's values at its bracket
+    ylo, yhi = yf[i0], yf[i]
     ylo = np.minimum(ylo, 0.0)
     yhi = np.maximum(yhi, 0.0)
     den = np.where(yhi > ylo, yhi - ylo, 1.0)
