@@ -40,19 +40,24 @@ def test_static_legs_shift_the_pendulum_reference_by_the_lever_rule():
     np.testing.assert_allclose(pend, [[-20 * 0.2 / 50, 0.0]], atol=EXACT)
 
 
-def test_the_x_only_compensation_is_the_whole_ones_x_exactly():
-    """``_compensated_x`` from ``_leg_factors`` (the planner's later fixed-point rounds):
-    bit for bit the x row of ``compensated_pendulum_zmp``."""
-    from antislip.zmp import _compensated_x, _leg_factors
+def test_the_compensation_per_axis_is_the_two_axis_formula_bit_for_bit():
+    """``compensated_pendulum_zmp`` and ``_compensated_axis`` from ``_leg_factors`` (the
+    planner's later fixed-point rounds, x alone): bit for bit the compensation computed on both
+    axes at once, x_r + Σ_i [m_i z_i ẍ_i − m_i (g + z̈_i)(x_i − x_r)] / (m_pend g)."""
+    from antislip.zmp import _compensated_axis, _leg_factors
 
     rng = np.random.default_rng(3)
-    n = 1000
+    n, masses, m_pend = 1000, [5.0, 6.0], 38.0
     ref = rng.normal(size=(n, 2))
     pos = [rng.normal(size=(n, 3)), rng.normal(size=(n, 3))]
     acc = [rng.normal(size=(n, 3)), rng.normal(size=(n, 3))]
-    whole = compensated_pendulum_zmp(ref, 38.0, [5.0, 6.0], pos, acc, 9.81)
-    factors = _leg_factors([5.0, 6.0], pos, acc, 9.81)
-    x = _compensated_x(
-        ref[:, 0], 38.0, factors, [p[:, 0] for p in pos], [a[:, 0] for a in acc], 9.81
+    corr = np.zeros_like(ref)
+    for m, p, a in zip(masses, pos, acc):
+        corr += m * p[:, 2:3] * a[:, :2] - m * (G + a[:, 2:3]) * (p[:, :2] - ref)
+    both = ref + corr / (m_pend * G)
+    assert np.array_equal(compensated_pendulum_zmp(ref, m_pend, masses, pos, acc, G), both)
+    factors = _leg_factors(masses, pos, acc, G)
+    x = _compensated_axis(
+        ref[:, 0], m_pend, factors, [p[:, 0] for p in pos], [a[:, 0] for a in acc], G
     )
-    assert np.array_equal(x, whole[:, 0])
+    assert np.array_equal(x, both[:, 0])

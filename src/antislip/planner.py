@@ -41,7 +41,7 @@ from .swing import (
     swing_z,
 )
 from .three_mass import point_mass_moment, zmp_of_point_masses
-from .zmp import _compensated_x, _leg_factors, compensated_pendulum_zmp, reference_zmp
+from .zmp import _compensated_axis, _leg_factors, compensated_pendulum_zmp, reference_zmp
 
 __all__ = [
     "GaitPlan",
@@ -400,7 +400,7 @@ def _three_mass_stage(
             # only x and ẍ), so neither do the reference's y nor the legs' factors in its x:
             # only x is compensated and tracked again, with the same arithmetic as the whole
             # reference (so exactly).
-            x = _compensated_x(
+            x = _compensated_axis(
                 zmp_ref[:, 0],
                 r.m_pend,
                 factors,

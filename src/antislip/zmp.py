@@ -57,10 +57,20 @@ def compensated_pendulum_zmp(
         g: gravity, m/s².
     """
     r = np.asarray(zmp_ref, dtype=float)
-    corr = np.zeros_like(r)
-    for m, p, a in zip(leg_masses, p_world_legs, a_world_legs):
-        corr += m * p[:, 2:3] * a[:, :2] - m * (g + a[:, 2:3]) * (p[:, :2] - r)
-    return r + corr / (m_pend * g)
+    factors = _leg_factors(leg_masses, p_world_legs, a_world_legs, g)
+    return np.column_stack(
+        [
+            _compensated_axis(
+                r[:, c],
+                m_pend,
+                factors,
+                [p[:, c] for p in p_world_legs],
+                [a[:, c] for a in a_world_legs],
+                g,
+            )
+            for c in (0, 1)
+        ]
+    )
 
 
 def _leg_factors(
@@ -69,14 +79,14 @@ def _leg_factors(
     a_world_legs: Sequence[np.ndarray],
     g: float,
 ) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Per leg, (m z, m (g + z̈)), each (N,): the factors of the leg's ẍ and x in the x row of
-    :func:`compensated_pendulum_zmp` (they hold while the legs' heights do not change)."""
+    """Per leg, (m z, m (g + z̈)), each (N,): the factors of the leg's ẍ and x (and of ÿ and y)
+    in :func:`compensated_pendulum_zmp` (they hold while the legs' heights do not change)."""
     return [
         (m * p[:, 2], m * (g + a[:, 2])) for m, p, a in zip(leg_masses, p_world_legs, a_world_legs)
     ]
 
 
-def _compensated_x(
+def _compensated_axis(
     zmp_ref_x: np.ndarray,
     m_pend: float,
     factors: Sequence[tuple[np.ndarray, np.ndarray]],
@@ -84,8 +94,9 @@ def _compensated_x(
     xdd_legs: Sequence[np.ndarray],
     g: float,
 ) -> np.ndarray:
-    """The x row of :func:`compensated_pendulum_zmp` from :func:`_leg_factors` and the legs' x
-    and ẍ, each (N,), m: the same operations in the same order, so the same values."""
+    """One axis of :func:`compensated_pendulum_zmp`, (N,), m, from :func:`_leg_factors` and the
+    reference's and the legs' x and ẍ on that axis (x, or y and ÿ), each (N,):
+    x_r + Σ_i [m_i z_i ẍ_i − m_i (g + z̈_i)(x_i − x_r)] / (m_pend g)."""
     corr = np.zeros_like(zmp_ref_x)
     for (mz, mg), x, xdd in zip(factors, x_legs, xdd_legs):
         corr += mz * xdd - mg * (x - zmp_ref_x)
