@@ -35,14 +35,13 @@ from .lipm import cart_table_zmp, mz_pend
 from .preview import preview_gains, preview_track
 from .provenance import provenance
 from .swing import (
-    acceleration_bounds,
     bang_coast_bang_batch,
     landing_samples,
     quartic_x,
     swing_z,
 )
 from .three_mass import point_mass_moment, zmp_of_point_masses
-from .zmp import compensated_pendulum_zmp, reference_zmp
+from .zmp import _compensated_axis, _leg_factors, compensated_pendulum_zmp, reference_zmp
 
 __all__ = [
     "GaitPlan",
@@ -243,6 +242,7 @@ def _swing_tracks(
     lifts: dict[int, tuple],
     margin_nm: float,
     scale: list[float] | None = None,
+    into: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
     """Ankle positions and accelerations (2, N, 3) with every swing filled in; T_fcri (N,).
 
@@ -251,14 +251,21 @@ def _swing_tracks(
     multibody rounds shrink each swing's acceleration bounds by a factor ``scale[i]`` ≤ 1.
     The forward motion takes the first n − n_land intervals of each swing; the foot then holds
     its foothold's x through the landing phase.
+
+    ``into``: the (pos, acc, T_fcri) this function returned for the same plan (another
+    M_z^pend): only the swings' x and ẍ are rewritten, in place (y, z, z̈ and T_fcri do not
+    depend on M_z^pend); the values are those of a fresh call.
     """
     scale = scale or [1.0] * len(tl.swings)
     r = cfg.robot
     dt = tl.dt
     n_land = landing_samples(cfg.gait.landing_time, dt)
-    pos = tl.p_world_ankle_static.copy()
-    acc = np.zeros_like(pos)
-    tf_all = np.full(tl.t.size, tf_rest)
+    if into is None:
+        pos = tl.p_world_ankle_static.copy()
+        acc = np.zeros_like(pos)
+        tf_all = np.full(tl.t.size, tf_rest)
+    else:
+        pos, acc, tf_all = into
     profiles: dict[int, object] = {}
     if cfg.gait.swing_x == "friction":
         by_n: dict[int, list[int]] = {}
@@ -267,18 +274,15 @@ def _swing_tracks(
         for n, idx in by_n.items():
             n_x = n - n_land
             tf = lifts[n][2][:n_x] - margin_nm
-            bounds = [
-                tuple(
-                    scale[i] * b
-                    for b in acceleration_bounds(
-                        tf, mz_pend_swings[i][:n_x], r.m_leg, tl.swings[i].dy
-                    )
-                )
-                for i in idx
-            ]
+            # acceleration_bounds for every swing of the group at once (the same arithmetic)
+            dy = np.array([tl.swings[i].dy for i in idx])[:, None]
+            sgn = np.where(dy > 0, 1.0, -1.0)
+            k = r.m_leg * np.abs(dy)
+            mz = np.array([mz_pend_swings[i][:n_x] for i in idx])
+            sc = np.array([float(scale[i]) for i in idx])[:, None]
             res = bang_coast_bang_batch(
-                np.array([b[0] for b in bounds]),
-                np.array([b[1] for b in bounds]),
+                sc * ((tf + sgn * mz) / k),
+                sc * ((tf - sgn * mz) / k),
                 np.array([tl.swings[i].distance for i in idx]),
                 dt,
             )
@@ -292,12 +296,15 @@ def _swing_tracks(
         slx = slice(sw.k0, sw.k0 + n - n_land + 1)
         pos[sw.leg, sl, 0] = sw.p_to[0]  # the landing phase holds the foothold's x
         pos[sw.leg, slx, 0] = sw.p_from[0] + sx.x
-        pos[sw.leg, sl, 2] = sw.p_from[2] + z
         acc[sw.leg, sl, 0] = 0.0
         acc[sw.leg, slx, 0] = sx.a
-        acc[sw.leg, sl, 2] = zdd
-        acc[sw.leg, sw.k0 + n] = 0.0
-        tf_all[sw.k0 : sw.k0 + n] = tf[:-1]
+        if into is None:
+            pos[sw.leg, sl, 2] = sw.p_from[2] + z
+            acc[sw.leg, sl, 2] = zdd
+            acc[sw.leg, sw.k0 + n] = 0.0
+            tf_all[sw.k0 : sw.k0 + n] = tf[:-1]
+        else:
+            acc[sw.leg, sw.k0 + n, 0] = 0.0
         info.append({"t_ac_s": sx.t_ac, "t_de_s": sx.t_de})
     return pos, acc, tf_all, info
 
@@ -355,9 +362,11 @@ def _three_mass_stage(
     Round k solves every swing for the input M_z^pend_k, tracks the reference and computes
     M_z^pend_{k+1}; it stops when max |M_z^pend_{k+1} − M_z^pend_k| < ``planner.mpend_tol`` and
     returns round k's arrays (planned with a margin of that tolerance, so the limit holds for
-    the M_z^pend they produce). The reference's y is the same in every round (checked), so
-    rounds after the first track x alone; an uncompensated reference is tracked once, and its
-    first round (whose swing nothing reads) solves no swing.
+    the M_z^pend they produce). Rounds after the first rewrite only the swings' x and ẍ (y,
+    z, z̈ and T_fcri do not depend on M_z^pend), so the reference's y and the legs' factors in
+    its x are the first round's: they compensate and track x alone, with the same arithmetic
+    (so the same values); an uncompensated reference is tracked once, and its first round
+    (whose swing nothing reads) solves no swing.
     """
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity
@@ -368,31 +377,49 @@ def _three_mass_stage(
     st = pend_ref = zmp_pend = None
     pos = acc = tf_all = info = None
     iterations, change = 0, float("inf")
+    # the samples of every swing (its n + 1), one after the other, with its support ankle
+    sw_k = np.concatenate([np.arange(sw.k0, sw.k0 + sw.n + 1) for sw in tl.swings])
+    sw_o = np.concatenate([np.tile(sw.p_support[:2], (sw.n + 1, 1)) for sw in tl.swings])
+    sw_split = np.cumsum([sw.n + 1 for sw in tl.swings])[:-1]
+    mz_prev = np.concatenate(mz_sw)
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
         if not (_FAST and fixed_ref and iterations == 1 and max_iter > 1):
-            # (the uncompensated first round only needs the preview's M_z^pend)
-            pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
+            # (the uncompensated first round only needs the preview's M_z^pend; later rounds
+            # rewrite only the swings' x and ẍ of the first round's arrays)
+            into = (pos, acc, tf_all) if _FAST and pos is not None else None
+            pos, acc, tf_all, info = _swing_tracks(
+                cfg, tl, mz_sw, tf_rest, lifts, margin, scale, into=into
+            )
         if st is None or not _FAST:
             pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
             st = preview_track(gains, pend_ref)  # (N, 4, 2)
+            if _FAST and not fixed_ref:  # the legs' factors in the later rounds' x
+                factors = _leg_factors([r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g)
         elif not fixed_ref:
-            # The swing's y, z and ÿ = 0 do not change between rounds, so neither does the
-            # reference's y: only x is tracked again (the check keeps this exact).
-            new_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
-            if np.array_equal(new_ref[:, 1], pend_ref[:, 1]):
-                st[:, :, 0] = preview_track(gains, new_ref[:, 0])
-            else:
-                st = preview_track(gains, new_ref)
-            pend_ref = new_ref
+            # The swing's y, z and ÿ = 0 do not change between rounds (_swing_tracks rewrites
+            # only x and ẍ), so neither do the reference's y nor the legs' factors in its x:
+            # only x is compensated and tracked again, with the same arithmetic as the whole
+            # reference (so exactly).
+            x = _compensated_axis(
+                zmp_ref[:, 0],
+                r.m_pend,
+                factors,
+                [pos[0, :, 0], pos[1, :, 0]],
+                [acc[0, :, 0], acc[1, :, 0]],
+                g,
+            )
+            if offset is not None:
+                x = x + offset[:, 0]
+            pend_ref = pend_ref.copy()
+            pend_ref[:, 0] = x
+            st[:, :, 0] = preview_track(gains, x)
         zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
-        new = []
-        for sw in tl.swings:
-            sl = slice(sw.k0, sw.k0 + sw.n + 1)
-            new.append(mz_pend(r.m_pend, zmp_pend[sl], st[sl, 2, :], sw.p_support[None, :2]))
-        change = max(float(np.max(np.abs(a - b))) for a, b in zip(new, mz_sw))
+        # M_z^pend about each support ankle over its swing, every swing in one call
+        mz_all = mz_pend(r.m_pend, zmp_pend[sw_k], st[sw_k, 2, :], sw_o)
+        change = float(np.max(np.abs(mz_all - mz_prev)))
         if change < pl.mpend_tol:
             break  # the arrays of this round already satisfy the limit (margin >= change)
-        mz_sw = new
+        mz_sw, mz_prev = np.split(mz_all, sw_split), mz_all
     if pos is None:  # converged in the skipped first round: its swing, as the plain loop's
         pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
     if friction and change >= pl.mpend_tol:

@@ -87,14 +87,16 @@ def _root_increasing_rows(f, lo: np.ndarray, hi: np.ndarray, levels: int = 4, pt
     """
     unit = np.linspace(0.0, 1.0, pts)
     m = lo.size
-    r = np.arange(m)
-    ylo = yhi = None
+    at = np.arange(m) * pts  # row starts of a flattened (m, pts) grid
     for _ in range(levels):
         x = lo[:, None] + (hi - lo)[:, None] * unit
         y = f(x)
-        i = np.clip((y < 0).sum(axis=1), 1, pts - 1)
-        lo, hi = x[r, i - 1], x[r, i]
-        ylo, yhi = y[r, i - 1], y[r, i]
+        i = np.minimum(np.maximum(np.count_nonzero(y < 0, axis=1), 1), pts - 1) + at
+        i0 = i - 1
+        xf = x.ravel()
+        lo, hi = xf[i0], xf[i]
+    yf = y.ravel()  # the last level's values at its bracket
+    ylo, yhi = yf[i0], yf[i]
     ylo = np.minimum(ylo, 0.0)
     yhi = np.maximum(yhi, 0.0)
     den = np.where(yhi > ylo, yhi - ylo, 1.0)
@@ -113,36 +115,83 @@ class _BangRows:
         m, n = a_up.shape
         self.m, self.n, self.dt = m, n, dt
         self.rows = np.arange(m)[:, None]
+        self.base = self.rows * (n + 1)  # row starts in the flattened (m, n + 1) tables
         w = n - np.arange(n) - 0.5  # weight of an interval's acceleration in the end position
-        z = np.zeros((m, 1))
-        self.v_up = np.hstack([z, np.cumsum(a_up, axis=1)]) * dt
-        self.x_up = np.hstack([z, np.cumsum(a_up * w, axis=1)]) * dt * dt
-        v_dn = np.hstack([z, np.cumsum(a_dn[:, ::-1], axis=1)]) * dt
-        self.x_dn = np.hstack([z, np.cumsum((a_dn * w)[:, ::-1], axis=1)]) * dt * dt
+
+        def table(a: np.ndarray, scale: float) -> np.ndarray:  # [0, cumsum(a)] * scale
+            out = np.empty((m, n + 1))
+            out[:, 0] = 0.0
+            np.cumsum(a, axis=1, out=out[:, 1:])
+            out *= scale
+            return out
+
+        self.v_up = table(a_up, dt)
+        x_up = table(a_up * w, dt)
+        x_up *= dt
+        self.x_up = x_up
+        v_dn = table(a_dn[:, ::-1], dt)
+        x_dn = table((a_dn * w)[:, ::-1], dt)
+        x_dn *= dt
+        self.x_dn = x_dn
         # Row-wise inverse of the increasing v_dn: normalise each row to [0, 1], offset it by
         # its row index, and one global searchsorted serves every row.
         self.scale = v_dn[:, -1:]
         self.flat = (v_dn / self.scale + self.rows).ravel()
 
-    def _lin(self, table: np.ndarray, s: np.ndarray) -> np.ndarray:  # uniform-grid interp
-        s = np.clip(s, 0.0, self.n)
+        # Flat copies for the gathers: each table, and each shifted by one entry (the right
+        # end of an interval at the index of its left end; ``flat``: the entry before).
+        def ends(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            t = t.ravel()
+            return t, np.append(t[1:], 0.0)
+
+        self._v_up, self._v_up_r = ends(self.v_up)
+        self._x_up, self._x_up_r = ends(x_up)
+        self._x_dn, self._x_dn_r = ends(x_dn)
+        self._flat_l = np.roll(self.flat, 1)
+        self._rows_f = self.rows.astype(float)
+        self._j_lo, self._j_hi = self.base + 1, self.base + n  # clip range of flat indices
+        f2 = self.flat.reshape(m, n + 1)
+        self._all_up = bool(np.all(f2[:, 1:] > f2[:, :-1]))  # no equal neighbours in a row
+
+    def _at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Flat index of the sample left of s (in samples), and the weights of it and of the
+        sample right of it."""
+        s = np.minimum(np.maximum(s, 0.0), self.n)
         i = np.minimum(s.astype(int), self.n - 1)
         f = s - i
-        return table[self.rows, i] * (1 - f) + table[self.rows, i + 1] * f
+        return i + self.base, 1 - f, f
+
+    def _lin(self, table: np.ndarray, s: np.ndarray) -> np.ndarray:  # uniform-grid interp
+        k, g, f = self._at(s)
+        flat = table.ravel()
+        return flat[k] * g + flat[k + 1] * f
+
+    def _tau_of_v(self, v: np.ndarray) -> np.ndarray:
+        """Braking time that cancels the velocity v (m, p), s."""
+        q = np.minimum(v / self.scale, 1.0) + self._rows_f
+        j = np.searchsorted(self.flat, q.ravel()).reshape(q.shape)
+        j = np.minimum(np.maximum(j, self._j_lo), self._j_hi)
+        lo = self._flat_l[j]
+        hi = self.flat[j]
+        if self._all_up:  # hi > lo everywhere: the guarded division below without its guard
+            f = (q - lo) / (hi - lo)
+        else:
+            up = hi > lo
+            f = np.where(up, (q - lo) / np.where(up, hi - lo, 1.0), 0.0)
+        return (j - self._j_lo + f) * self.dt
 
     def tau_of(self, t1: np.ndarray) -> np.ndarray:
         """Braking time that cancels the velocity gained by accelerating until t1, s."""
-        n, rows = self.n, self.rows
-        q = np.minimum(self._lin(self.v_up, t1 / self.dt) / self.scale, 1.0) + rows
-        j = np.clip(np.searchsorted(self.flat, q.ravel()).reshape(q.shape) - rows * (n + 1), 1, n)
-        lo = self.flat[rows * (n + 1) + j - 1]
-        hi = self.flat[rows * (n + 1) + j]
-        f = np.where(hi > lo, (q - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
-        return (j - 1 + f) * self.dt
+        k, g, f = self._at(t1 / self.dt)
+        return self._tau_of_v(self._v_up[k] * g + self._v_up_r[k] * f)
 
     def distance(self, t1: np.ndarray) -> np.ndarray:
         """Travel, rest to rest, when accelerating until t1 (then coasting and braking), m."""
-        return self._lin(self.x_up, t1 / self.dt) - self._lin(self.x_dn, self.tau_of(t1) / self.dt)
+        k, g, f = self._at(t1 / self.dt)
+        tau = self._tau_of_v(self._v_up[k] * g + self._v_up_r[k] * f)
+        x_up = self._x_up[k] * g + self._x_up_r[k] * f
+        k, g, f = self._at(tau / self.dt)
+        return x_up - (self._x_dn[k] * g + self._x_dn_r[k] * f)
 
     def t1_bang_bang(self) -> np.ndarray:
         """Switching time of the pure bang-bang profile (no coast), per row, s."""
@@ -200,23 +249,33 @@ def bang_coast_bang_batch(
     b = _BangRows(a_up, a_dn, dt)
     m, n = a_up.shape
     t1_max = b.t1_bang_bang()
-    d_max = b.distance(t1_max[:, None])[:, 0]
-    if np.any(d > d_max * (1 + 1e-12)):
-        i = int(np.argmax(d - d_max))
-        raise InfeasibleGait(
-            "yaw friction (Eqs. 20-24): swing travel",
-            float(d[i]),
-            float(d_max[i]),
-            "m",
-            f"the swing of {n * dt:.4f} s is too short for this travel",
-        )
-    target = np.minimum(d, d_max)
-    t1 = _root_increasing_rows(lambda s: b.distance(s) - target[:, None], np.zeros(m), t1_max)
+    target = None
+
+    def excess(s: np.ndarray) -> np.ndarray:  # travel beyond min(D, d_max) at s
+        nonlocal target
+        dist = b.distance(s)
+        if target is None:
+            # The root finder's first grid ends at t1_max itself (0 + t1_max * 1.0), so its
+            # last column is d_max: the largest travel, checked before any root is used.
+            d_max = dist[:, -1]
+            if np.any(d > d_max * (1 + 1e-12)):
+                i = int(np.argmax(d - d_max))
+                raise InfeasibleGait(
+                    "yaw friction (Eqs. 20-24): swing travel",
+                    float(d[i]),
+                    float(d_max[i]),
+                    "m",
+                    f"the swing of {n * dt:.4f} s is too short for this travel",
+                )
+            target = np.minimum(d, d_max)
+        return dist - target[:, None]
+
+    t1 = _root_increasing_rows(excess, np.zeros(m), t1_max)
     t1 = np.where(d <= 0, 0.0, t1)
     tau = b.tau_of(t1[:, None])[:, 0]
     k = np.arange(n)
-    alpha = np.clip(t1[:, None] / dt - k, 0.0, 1.0)
-    beta = np.clip(tau[:, None] / dt - (n - 1 - k), 0.0, 1.0)
+    alpha = np.minimum(np.maximum(t1[:, None] / dt - k, 0.0), 1.0)
+    beta = np.minimum(np.maximum(tau[:, None] / dt - (n - 1 - k), 0.0), 1.0)
     u = a_up * alpha - a_dn * beta
     z = np.zeros((m, 1))
     v = np.hstack([z, np.cumsum(u, axis=1) * dt])
