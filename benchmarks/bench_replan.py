@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 import antislip
-from antislip.replan import CoMState, replan
+from antislip.replanner import CoMState, replan
 
 
 def _run(p, calls: int, rng: np.random.Generator, move: bool) -> tuple[np.ndarray, int, int]:

@@ -18,10 +18,12 @@ from .errors import AntislipError, ConfigError, InfeasibleGait, UnreachablePose
 from .limits import GaitLimits, gait_limits
 from .planner import CASES, GaitPlan, plan
 from .provenance import provenance
+from .replanner import CoMState, replan
 
 __all__ = [
     "AntislipError",
     "CASES",
+    "CoMState",
     "Config",
     "ConfigError",
     "GaitLimits",
@@ -35,6 +37,7 @@ __all__ = [
     "load_config",
     "min_slip_free_cycle",
     "plan",
+    "replan",
     "simulate",
     "SimResult",
 ]

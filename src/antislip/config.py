@@ -517,11 +517,13 @@ class SimConfig:
         compensate_pads: with ``inverse_dynamics``, also lengthen each loaded leg by its sole
             pads' planned compression (contact deflection compensation).
         latency_steps: sensor-to-command delay, control steps (whole number).
-        step_adjustment: with the stabilizer, replan at each planned touch-down from the
-            estimated CoM state (:func:`antislip.replan.replan`) and, when the DCM error is more
-            than the sole can take, move the next foothold (capture-point step adjustment,
-            :mod:`antislip.sim.stabilizer`); ``false``: the stabilizer alone, on the plan as
-            planned. Ignored in open loop.
+        step_adjustment: with the stabilizer, replan from the estimated DCM
+            (:func:`antislip.replanner.replan`) when its error is more than the sole can take
+            (at a touch-down, or after a push in single support) and move the next foothold
+            (capture-point step adjustment, :mod:`antislip.sim.stabilizer`). ``false``
+            (default): the stabilizer alone, on the plan as planned. Off by default because
+            it does not yet beat the stabilizer alone on the default gait, which sits on the
+            slip limit (README, "Push recovery"). Ignored in open loop.
         push, floor_change, model_error, noise: faults, each off by default.
         stabilizer, estimator: their settings.
     """
@@ -546,7 +548,7 @@ class SimConfig:
     )
     compensate_pads: bool = _rule("bool", default=True)
     latency_steps: int = _rule("nonneg_int", default=0, hi=1000)
-    step_adjustment: bool = _rule("bool", default=True)
+    step_adjustment: bool = _rule("bool", default=False)
     push: PushConfig = field(default_factory=PushConfig)
     floor_change: FloorChangeConfig = field(default_factory=FloorChangeConfig)
     model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)

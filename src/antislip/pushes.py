@@ -150,7 +150,14 @@ def pushes_markdown(rows: list[dict[str, Any]], summary: list[dict[str, Any]]) -
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        fate = "yes" if r["survived"] else ("fell" if r.get("fell") else r.get("error", "no"))
+        if r["survived"]:
+            fate = "yes"
+        elif r.get("fell"):
+            fate = "fell"
+        elif r.get("unstable"):
+            fate = f"ended: {r.get('instability') or 'unstable'}"
+        else:
+            fate = r.get("error", "no")
         step = r.get("step_adjustment_max_m")
         lines.append(
             f"| {r['axis']} | {r['impulse_ns']:g} | {r['loop']} | {fate} | "

@@ -443,6 +443,31 @@ def acceleration_bounds(
     return (t_fcri_nm + s * mz_pend_nm) / k, (t_fcri_nm - s * mz_pend_nm) / k
 
 
+def _reach_at_rest(
+    a_up: np.ndarray, a_dn: np.ndarray, v0_m_s: float, dt: float
+) -> tuple[float, float]:
+    """(nearest, farthest) travel, m, that ends at rest within the bounds from speed v0 in the
+    n intervals: bang-bang with the early samples at −a_dn / a_up (a greedy solution of the
+    linear programme); NaN where it cannot come to rest."""
+    n = a_up.size
+    w = n - np.arange(n) - 0.5
+    cum = np.cumsum(a_up + a_dn)
+    reach = []
+    for first, rest, need, sign in (
+        (-a_dn, a_up, a_up.sum() + v0_m_s / dt, -1.0),
+        (a_up, -a_dn, -v0_m_s / dt + a_dn.sum(), 1.0),
+    ):
+        if need < -1e-12 * cum[-1] or need > cum[-1] * (1 + 1e-12):
+            reach.append(float("nan"))
+            continue
+        j = min(int(np.searchsorted(cum, need)), n - 1)
+        ub = rest.copy()
+        ub[:j] = first[:j]
+        ub[j] += (need - (cum[j - 1] if j else 0.0)) * sign
+        reach.append(float(v0_m_s * n * dt + dt * dt * ub @ w))
+    return reach[0], reach[1]
+
+
 def least_acceleration_x(
     a_up: np.ndarray, a_dn: np.ndarray, v0_m_s: float, distance_m: float, dt: float
 ) -> SwingX:
@@ -462,6 +487,22 @@ def least_acceleration_x(
     _check_bounds(a_up[None, :], a_dn[None, :])
     n = a_up.size
     w = n - np.arange(n) - 0.5
+    near, far = _reach_at_rest(a_up, a_dn, v0_m_s, dt)
+    tol_d = 1e-12 * max(1.0, abs(distance_m))
+    if not (near - tol_d <= distance_m <= far + tol_d):
+        if not np.isfinite(far):
+            bound, what = far, "it cannot come to rest within the bounds"
+        elif distance_m > far:
+            bound, what = far, f"it lands at rest {far:.4f} m ahead at most"
+        else:
+            bound, what = near, f"it lands at rest {near:.4f} m ahead at least"
+        raise InfeasibleGait(
+            "yaw friction (Eq. 24): the travel of the swing in the air",
+            float(distance_m),
+            bound,
+            "m",
+            f"{n * dt:.3f} s left at {v0_m_s:.3f} m/s: {what}",
+        )
     b = np.array([-v0_m_s / dt, (distance_m - v0_m_s * n * dt) / (dt * dt)])
     basis = np.stack([np.ones(n), w])
     scale = np.array([1.0, 1.0 / n])  # λ₂ acts on weights up to n: balance the two
@@ -480,7 +521,7 @@ def least_acceleration_x(
     lam = np.linalg.lstsq(G, b, rcond=None)[0]
     f = None
     tol = 1e-13 * max(1.0, float(np.abs(b).max()))
-    for _ in range(100):
+    for _ in range(60):
         s = lam @ basis
         u = np.minimum(np.maximum(s, -a_dn), a_up)
         grad = basis @ u - b
@@ -506,34 +547,12 @@ def least_acceleration_x(
     x = np.concatenate([[0.0], np.cumsum(v[:-1] * dt + 0.5 * u * dt * dt)])
     err = max(abs(x[-1] - distance_m), abs(v[-1]) * dt)
     if err > 1e-9 * max(1.0, abs(distance_m)):
-        # the farthest / nearest landing at rest: bang-bang, the early samples at a_up / −a_dn
-        cum = np.cumsum(a_up + a_dn)
-        reach = []
-        for first, rest, need in (
-            (a_up, -a_dn, -v0_m_s / dt + a_dn.sum()),
-            (-a_dn, a_up, a_up.sum() + v0_m_s / dt),
-        ):
-            if need < 0 or need > cum[-1]:
-                reach.append(float("nan"))
-                continue
-            j = min(int(np.searchsorted(cum, need)), n - 1)
-            ub = rest.copy()
-            ub[:j] = first[:j]
-            ub[j] += (need - (cum[j - 1] if j else 0.0)) * (1.0 if first is a_up else -1.0)
-            reach.append(float(v0_m_s * n * dt + dt * dt * ub @ w))
-        far, near = reach
-        if not np.isfinite(far):
-            bound, what = far, "it cannot come to rest within the bounds"
-        elif distance_m > far:
-            bound, what = far, f"it lands at rest {far:.4f} m ahead at most"
-        else:
-            bound, what = near, f"it lands at rest {near:.4f} m ahead at least"
         raise InfeasibleGait(
-            "yaw friction (Eq. 24): the travel of the swing in the air",
-            float(distance_m),
-            bound,
+            "numerical: least-acceleration swing (Newton on its dual) landing",
+            float(err),
+            1e-9,
             "m",
-            f"{n * dt:.3f} s left at {v0_m_s:.3f} m/s: {what}",
+            f"{n * dt:.3f} s left at {v0_m_s:.3f} m/s over {distance_m:.4g} m",
         )
     x[-1], v[-1] = distance_m, 0.0
     return SwingX(x=x, v=v, a=np.concatenate([u, [0.0]]))

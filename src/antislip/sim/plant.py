@@ -122,6 +122,7 @@ class _Recorder:
         self.c_frame = np.zeros((c, cap, 9))
         self.c_f = np.zeros((c, cap, 3))  # contact frame: normal, tangent1, tangent2
         self.c_start = 0  # first step held in the chunk buffer
+        self.overflow = 0  # contacts at the step that had more than the pads
         self.pad_f = np.zeros((n, 2, 3))  # floor force on each foot's pads, world
         self.pad_mz = np.zeros((n, 2))  # its yaw moment about the ankle's vertical axis
         self.pad_cop_num = np.zeros((n, 2, 2))  # sum of p_xy f_z
@@ -143,13 +144,14 @@ class _Recorder:
             self.flush(k)
             j = 0
         n = data.ncon
+        if n > self.cap:  # a contact that is not a pad on the floor: the run ends (Plant.step)
+            self.overflow = n
+            n = self.cap
         self.ncon[j] = n
         if n == 0:
             return
-        if n > self.cap:
-            raise RuntimeError(f"{n} contacts, more than the {self.cap} pads")
         con = data.contact
-        adr = con.efc_address
+        adr = con.efc_address[:n]
         # Elliptic cones: efc_force[adr : adr + 3] = the force of geom1 on geom2 in the contact
         # frame (what mj_contactForce returns); the rows of consecutive contacts are adjacent.
         a0 = int(adr[0])
@@ -157,9 +159,9 @@ class _Recorder:
             self.c_f[j, :n] = data.efc_force[a0 : a0 + 3 * n].reshape(n, 3)
         else:
             self.c_f[j, :n] = data.efc_force[adr[:, None] + self._ar3]
-        self.c_frame[j, :n] = con.frame
-        self.c_pos[j, :n] = con.pos
-        self.c_geom[j, :n] = con.geom
+        self.c_frame[j, :n] = con.frame[:n]
+        self.c_pos[j, :n] = con.pos[:n]
+        self.c_geom[j, :n] = con.geom[:n]
 
     def flush(self, k_end: int) -> None:
         """Reduce the buffered contacts of steps [c_start, k_end) to per-foot wrenches."""
@@ -387,6 +389,11 @@ class Plant:
         rec.plan_index[k] = plan_index
         rec.mu[k] = self.mu
         self.k = k + 1
+        if rec.overflow:
+            return (
+                f"{rec.overflow} contacts, more than the {rec.cap} pads (the feet touched each "
+                "other)"
+            )
         if d.time < (k + 0.5) * self.dt:  # MuJoCo reset the state after a bad acceleration
             self.k = k  # the recorded sample is the reset state
             return "MuJoCo reset the state (bad acceleration/position/velocity warning)"

@@ -56,19 +56,26 @@ heading.
    the other foot carries ``liftoff_load_fraction`` of the measured weight: until then the
    plan's clock waits (at most ``liftoff_wait_max`` per lift-off).
 
-7. **Replanning and step adjustment** (``sim.step_adjustment``). At each planned touch-down
-   the rest of the walk is replanned from the estimated DCM ξ̂ (:func:`antislip.replan.replan`:
-   the plan's CoM position, the velocity that gives ξ̂; replanning from the estimated position
-   too would step the joint targets by the position error). The replan's ZMP offset is the DCM
-   law of item 1 planned ahead, with the same k_ξ. When the DCM error is more than the sole
-   can take, ``step_ankle_share`` of the room between the ankle and the sole's edge (less
-   ``zmp_margin``, in the pendulum's units), the next foothold moves by the rest of it as it
-   will have grown by that foot's touch-down, e^{ωT} (capture-point step adjustment,
-   Englsberger 2015; Khadiv et al. 2016). Every later foothold moves with it. The change is
-   clipped to ``step_change_max`` and to the soles' clearance. A replan that the yaw limit or
-   the reach refuses is retried with half the step, a quarter, none; if all fail the plan is
-   kept. The feed-forward and the ankle Jacobians are recomputed from the touch-down to the one
-   after next (the next replan comes first).
+7. **Replanning and step adjustment** (``sim.step_adjustment``; off by default). The rest of
+   the walk is replanned from the estimated DCM ξ̂ (:func:`antislip.replanner.replan`, with the
+   plan's CoM position and the velocity that gives ξ̂: replanning from the estimated position
+   too would step the joint targets by the position error) when the DCM error is more than the
+   sole can take, ``step_ankle_share`` of the room between the ankle and the sole's edge (less
+   ``zmp_margin``, in the pendulum's units), divided by 1 + k_ξ/ω:
+   - mid-way through a double support, both feet on the floor (an estimate taken while a foot
+     bounces at its impact is not one to step on), moving the next swing's foothold; and at
+     the ``RECOVERY_STEPS`` touch-downs after a push whatever the error;
+   - in single support, on the support foot alone, when the error has been over that share
+     for ``PUSH_CONFIRM_S`` (a push), moving the foot in the air while it still moves forward.
+   The replan's ZMP offset is the DCM law of item 1 planned ahead, with the same k_ξ, clipped to
+   what the soles take (``clip_zmp``: the rest is left to the feedback). The foothold moves by
+   the error the ankle does not take, grown by e^{ωT} until that foot lands (capture-point step
+   adjustment, Englsberger et al. 2015; Khadiv et al. 2016), and every later foothold with it,
+   within ``step_change_max`` and the soles' clearance. When the yaw limit bounds the swing's
+   travel the foothold goes where the limit allows, unless that is against the capture step
+   (then the plan is kept); other refusals retry with half the step, a quarter, none. The
+   feed-forward and the ankle Jacobians are recomputed from the replanned sample to the
+   touch-down after next (the next replan, if any, comes first).
 
 The rate of the corrections is not fed to the servos' damping: a step in them (at a
 touch-down, a re-anchoring) would become a torque spike of kv·Δq/dt.
@@ -86,9 +93,9 @@ from collections.abc import Callable
 import numpy as np
 
 from ..config import Config
-from ..errors import InfeasibleGait, UnreachablePose
+from ..errors import AntislipError, InfeasibleGait
 from ..planner import GaitPlan
-from ..replan import CoMState, replan_walk, splice, window
+from ..replanner import CoMState, replan_walk, splice, window
 from ..swing import landing_samples
 from .controllers import JointReference
 from .estimator import StateEstimator
@@ -98,6 +105,11 @@ __all__ = ["Stabilizer", "LOG_NAMES"]
 
 SWING_SETTLE_S = 0.03  # [s] time constant that clears a lifted foot's offsets
 REPLAN_GAP_S = 0.05  # [s] after a replan, the next one a push triggers waits at least this
+#: replan at every touch-down, not only when the DCM error is more than the sole can take
+EVERY_TOUCHDOWN = False
+#: after a push, the touch-downs that replan whatever the DCM error (the walk settles on the
+#: replanned reference rather than on feedback alone)
+RECOVERY_STEPS = 4
 PUSH_CONFIRM_S = 0.02  # [s] how long the DCM error must exceed the sole's share to be a push
 #: the stabilizer's own time series (``SimResult.controller``): name -> shape of one sample
 LOG_NAMES = {
@@ -238,6 +250,8 @@ class Stabilizer:
         self.last_replan = -(10**9)
         self.replan_gap = int(round(REPLAN_GAP_S / dt))
         self.confirm = max(int(round(PUSH_CONFIRM_S / dt)), 1)
+        self.every_touchdown = EVERY_TOUCHDOWN
+        self.recovering = 0  # touch-downs left that replan whatever the DCM error
         self.n_land = landing_samples(cfg.gait.landing_time, dt)
 
     # ------------------------------------------------------------------ helpers
@@ -279,7 +293,7 @@ class Stabilizer:
                     self.plan, float(self.plan.t[j]), state, fh, None, self.k_dcm, clip_zmp=True
                 )
                 step = d
-            except (InfeasibleGait, UnreachablePose) as exc:
+            except AntislipError as exc:  # a limit refused it: adjust, or keep the plan
                 why = str(exc)
                 if nxt is None:
                     break
@@ -296,6 +310,8 @@ class Stabilizer:
                         - math.copysign(1e-3, exc.required - exc.available)
                     )
                     d[0] = float(np.clip(d[0], -self.step_max, self.step_max))
+                    if d[0] * step[0] < 0.0 or (step[0] == 0.0 and abs(d[0]) > 1e-3):
+                        break  # against the capture step: keep the plan (feedback alone)
                 elif scales:
                     d = step * scales.pop(0)
                     d[1] = self._clear(nxt, d[1])
@@ -389,8 +405,16 @@ class Stabilizer:
         vx, vy = cw * vwx + sw_ * vwy, -sw_ * vwx + cw * vwy
         ccx0, ccy0 = self.com[j]
         if j in self.replan_at and not waiting:  # a planned touch-down: the next swing's foothold
-            self._replan(j, (cx, cy), (vx, vy), self.replan_at.pop(j) + 1)
-            self.last_replan = j
+            s_td = self.replan_at.pop(j)
+            ex = abs(cx - ccx0 + (vx - self.com_vel[j][0]) / self.omega) - self.xi_room[0]
+            ey = abs(cy - ccy0 + (vy - self.com_vel[j][1]) / self.omega) - self.xi_room[1]
+            # more than the sole can take, or the steps that follow a push; both feet on the
+            # floor (an estimate taken while a foot bounces is not one to step on)
+            settled = contact[0] and contact[1]
+            if settled and (ex > 0 or ey > 0 or self.recovering > 0 or self.every_touchdown):
+                self.recovering = RECOVERY_STEPS if (ex > 0 or ey > 0) else self.recovering - 1
+                self._replan(j, (cx, cy), (vx, vy), s_td + 1)
+                self.last_replan = j
         elif self.reference_of is not None and swing_of[0] + swing_of[1] >= -1:
             # single support: a DCM error more than the sole can take for PUSH_CONFIRM_S is a
             # push: the foot in the air moves (while it still moves forward)
@@ -398,7 +422,8 @@ class Stabilizer:
             sw_air = self.swings[s_air]
             ex = abs(cx - ccx0 + (vx - self.com_vel[j][0]) / self.omega) - self.xi_room[0]
             ey = abs(cy - ccy0 + (vy - self.com_vel[j][1]) / self.omega) - self.xi_room[1]
-            self.over = self.over + 1 if (ex > 0 or ey > 0) else 0
+            clean = contact[1 - sw_air.leg] and not contact[sw_air.leg]  # on one foot only
+            self.over = self.over + 1 if (clean and (ex > 0 or ey > 0)) else 0
             if (
                 self.over >= self.confirm
                 and j - self.last_replan >= self.replan_gap
@@ -407,6 +432,7 @@ class Stabilizer:
                 self._replan(j, (cx, cy), (vx, vy), s_air)
                 self.last_replan = j
                 self.over = 0
+                self.recovering = RECOVERY_STEPS
         else:
             self.over = 0
         if j >= self.ref_valid and self.reference_of is not None:

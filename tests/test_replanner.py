@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from antislip import AntislipError, ConfigError, InfeasibleGait, load_config, plan
 from antislip.footsteps import DOUBLE
-from antislip.replan import CoMState, replan
+from antislip.replanner import CoMState, replan
 from antislip.swing import landing_samples
 from antislip.zmp import compensated_pendulum_zmp
 
@@ -248,3 +248,32 @@ def test_errors_are_antislip_errors(plans):
     p = plans[1]
     with pytest.raises(AntislipError):
         replan(p, 3.0, CoMState([0.0, 0.0], [9.0, 0.0]))
+
+
+def test_clip_zmp_plans_what_the_soles_take_and_leaves_the_rest(plans):
+    p = plans[1]
+    k = p.timeline.swings[2].k0 + p.timeline.swings[2].n
+    st = CoMState(p.com[k, :2], p.com_vel[k, :2] + [0.0, 0.6])
+    f = replan(p, float(p.t[k]), st, clip_zmp=True)
+    left = f.summary["replan"]["dcm_error_left_m"]
+    assert left[1] > 0.01 and abs(left[0]) < 1e-9
+    # the reference stays within the soles (what raised without clip_zmp)
+    from antislip.replanner import _sole_bounds
+
+    pos = np.stack([f.ankle_left, f.ankle_right])
+    lo, hi = _sole_bounds(p, f.support, pos)
+    assert np.all(f.zmp_ref >= lo - 1e-9) and np.all(f.zmp_ref <= hi + 1e-9)
+
+
+def test_splice_of_a_replan_from_the_planned_state_is_the_plan(plans):
+    from antislip.replanner import replan_walk, splice, window
+
+    p = plans[1]
+    t = float(p.t[3100])
+    res = replan_walk(p, t, _planned_state(p, t), None, None, 3.0)
+    s = splice(p, res.plan, res.timeline)
+    for name in FIELDS:
+        assert np.array_equal(getattr(s, name), getattr(p, name)), name
+    w = window(s, 3000, 3600)
+    assert np.array_equal(w.q, p.q[3000:3600]) and w.t.size == 600
+    assert all(0 <= sw.k0 and sw.k0 + sw.n < 600 for sw in w.timeline.swings)

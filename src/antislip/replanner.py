@@ -82,6 +82,10 @@ __all__ = ["CoMState", "Replanned", "replan", "replan_walk", "splice", "window"]
 #: Default rate k at which the replan's ZMP offset returns the measured DCM error to the plan,
 #: 1/s (δξ decays as e^{−kt}; the offset starts at (1 + k/ω) δξ₀).
 DCM_GAIN_PER_S = 3.0
+#: The replan's fixed-point tolerance and margin, N*m: 0.1 % of the default T_fcri (~27 N*m).
+#: Larger than ``planner.mpend_tol`` (1e-3) to save rounds at control rate: the rounds change
+#: M_z^pend by ~1, 0.3, 0.02, 1e-3 N*m, so it ends a round or two earlier.
+REPLAN_MPEND_TOL_NM = 0.03
 
 
 @dataclass(frozen=True)
@@ -156,18 +160,13 @@ def _sole_bounds(plan: GaitPlan, support: np.ndarray, pos: np.ndarray):
     """(lo, hi), each (n, 2): the box the reference ZMP must stay in at each sample, the
     support sole's in single support, around both soles in double support, m."""
     n_out = support.size
-    pos = pos[:, :n_out]
+    pos = pos[:, :n_out, :2]
     boxes = _sole_boxes(plan)
-    lo = np.empty((n_out, 2))
-    hi = np.empty((n_out, 2))
-    for leg in (0, 1):
-        m = support == (1 + leg)
-        lo[m] = pos[leg, m, :2] + boxes[leg, [0, 2]]
-        hi[m] = pos[leg, m, :2] + boxes[leg, [1, 3]]
-    ds = support == DOUBLE
-    both_lo = np.minimum(pos[0, :, :2] + boxes[0, [0, 2]], pos[1, :, :2] + boxes[1, [0, 2]])
-    both_hi = np.maximum(pos[0, :, :2] + boxes[0, [1, 3]], pos[1, :, :2] + boxes[1, [1, 3]])
-    lo[ds], hi[ds] = both_lo[ds], both_hi[ds]
+    lo_l, hi_l = pos[0] + boxes[0, [0, 2]], pos[0] + boxes[0, [1, 3]]
+    lo_r, hi_r = pos[1] + boxes[1, [0, 2]], pos[1] + boxes[1, [1, 3]]
+    left, right = (support == 1)[:, None], (support == 2)[:, None]
+    lo = np.where(left, lo_l, np.where(right, lo_r, np.minimum(lo_l, lo_r)))
+    hi = np.where(left, hi_l, np.where(right, hi_r, np.maximum(hi_l, hi_r)))
     return lo, hi
 
 
@@ -208,6 +207,7 @@ def replan(
     horizon: int | None = None,
     dcm_gain_per_s: float = DCM_GAIN_PER_S,
     clip_zmp: bool = False,
+    mpend_tol_nm: float | None = REPLAN_MPEND_TOL_NM,
 ) -> GaitPlan:
     """The rest of ``plan`` from time t and the measured CoM ``state`` (see the module
     docstring).
@@ -223,6 +223,8 @@ def replan(
         horizon: replan this many swings (the one in the air at t counts) and return the
             samples up to the last one's touch-down; ``None``: the whole rest of the walk.
         dcm_gain_per_s: k, the rate at which the ZMP offset returns the DCM error, 1/s.
+        mpend_tol_nm: the fixed point stops when M_z^pend changes less than this, N*m, and the
+            re-solved swings keep that margin below T_fcri (``None``: ``planner.mpend_tol``).
         clip_zmp: when the DCM error needs more ZMP offset than the soles give, plan the share
             they can take (the replanned walk then starts from a smaller DCM error: the
             rest, ``summary["replan"]["dcm_error_left_m"]``, is left to feedback) instead of
@@ -241,7 +243,9 @@ def replan(
             error needs a step: move the footholds).
         UnreachablePose: a foothold out of the leg's reach.
     """
-    return replan_walk(plan, t, state, footholds, horizon, dcm_gain_per_s, clip_zmp).plan
+    return replan_walk(
+        plan, t, state, footholds, horizon, dcm_gain_per_s, clip_zmp, mpend_tol_nm
+    ).plan
 
 
 def replan_walk(
@@ -252,6 +256,7 @@ def replan_walk(
     horizon: int | None,
     dcm_gain_per_s: float,
     clip_zmp: bool = False,
+    mpend_tol_nm: float | None = REPLAN_MPEND_TOL_NM,
 ) -> Replanned:
     """:func:`replan`, also returning the walk's moved timeline (for :func:`splice`)."""
     cfg = plan.config
@@ -261,7 +266,7 @@ def replan_walk(
         raise ConfigError("plan", "a replanned part", "replan the whole walk's plan")
     k = _sample(plan, t)
     if not isinstance(state, CoMState):
-        raise ConfigError("state", type(state).__name__, "must be an antislip.replan.CoMState")
+        raise ConfigError("state", type(state).__name__, "must be an antislip.CoMState")
     c0 = _vec2("state.p_world_com", state.p_world_com)
     v0 = _vec2("state.v_world_com", state.v_world_com)
     if horizon is not None and not (isinstance(horizon, int) and horizon >= 1):
@@ -331,7 +336,8 @@ def replan_walk(
     L = e - k
     sl = slice(k, e)
     friction = gait.swing_x == "friction"
-    margin = pl.mpend_tol if friction else 0.0
+    tol = pl.mpend_tol if mpend_tol_nm is None else float(mpend_tol_nm)
+    margin = tol if friction else 0.0
     pos_old = np.stack([plan.ankle_left[sl], plan.ankle_right[sl]])
     acc_old = np.stack([plan.ankle_acc_left[sl], plan.ankle_acc_right[sl]])
     zmp_ref_old = plan.zmp_ref[sl]
@@ -363,12 +369,10 @@ def replan_walk(
         v_air, vy_air = (np.sum(a_hist, axis=0) * dt).tolist()
         if friction and abs(new.p_to[0] - sw.p_to[0]) > 1e-12:
             profiles[air] = (np.empty(0), np.empty(0))  # to solve, from its state
-        elif not friction and abs(new.p_to[0] - sw.p_to[0]) > 1e-12:
-            raise ConfigError(
-                "footholds",
-                footholds,
-                "the swing in the air has the quartic swing (gait.swing_x): its x cannot move",
-            )
+        elif abs(new.p_to[0] - sw.p_to[0]) > 1e-12:  # the quartic swing knows no yaw bound
+            big = np.full(kx[air] - k, 1e3)
+            lx = least_acceleration_x(big, big, v_air, new.p_to[0] - x_base[air], dt)
+            profiles[air] = (lx.x, lx.a)
         if abs(new.p_to[1] - sw.p_to[1]) > 1e-12:
             # sideways from its state to the new y: least ÿ² (no yaw bound of its own)
             big = np.full(kx[air] - k, 1e3)
@@ -492,7 +496,7 @@ def replan_walk(
             raise InfeasibleGait(
                 "yaw friction (Eq. 24): replan's M_z^pend fixed point did not converge",
                 change,
-                pl.mpend_tol,
+                tol,
                 "N*m",
                 f"after {pl.mpend_iterations} rounds; raise planner.mpend_iterations",
             )
@@ -515,7 +519,7 @@ def replan_walk(
             if np.any(ax > up0 + 1e-9) or np.any(-ax > dn0 + 1e-9):
                 todo.append((i, up, dn))
                 violated = True
-        if not todo or (not violated and change < pl.mpend_tol):
+        if not todo or (not violated and change < tol):
             break
         by_n: dict[int, list] = {}
         for item in todo:
