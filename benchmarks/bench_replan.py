@@ -1,12 +1,14 @@
 """Benchmark: replanning the next two swings from a measured CoM state (``antislip.replan``).
 
 The default Case 1 plan is replanned at random instants of the walk (uniform over the samples
-from the first lift-off to the last touch-down) from the planned CoM state perturbed by
-δc ~ N(0, 5 mm) and δċ ~ N(0, 3 cm/s) per axis, with ``horizon=2`` (the control-rate use: the
-swing in the air counts). Two variants: the footholds kept, and the next foothold moved by
-~N(0, 2 cm) in x (a step adjustment). Prints the median and the 99th percentile of each, and
-how often a replan raised (a DCM error the sole cannot take without a step, or a swing that the
-yaw limit cannot re-time: these count as calls too).
+from the first lift-off to the last touch-down) with ``horizon=2`` (the control-rate use:
+the swing in the air counts). Three variants: from the planned state (nothing to change: the
+plan's remainder); from the planned CoM state perturbed by δc ~ N(0, 5 mm) and δċ ~ N(0, 3 cm/s)
+per axis, footholds kept; and the same with the next foothold that may move (the swing in the
+air, or the next) moved back by |N(0, 2 cm)| and outward by |N(0, 1 cm)| (this walk sits on the
+slip limit: a longer step is refused). Prints the median and the 99th percentile of each, over
+all calls and over those that returned a plan, and how often a replan raised (a swing that the
+yaw limit cannot re-time in the time left, a foothold out of reach).
 
     python benchmarks/bench_replan.py [--calls 2000] [--seed 1]
 """
@@ -20,30 +22,36 @@ import numpy as np
 
 import antislip
 from antislip.replanner import CoMState, replan
+from antislip.swing import landing_samples
 
 
-def _run(p, calls: int, rng: np.random.Generator, move: bool) -> tuple[np.ndarray, int, int]:
+def _run(p, calls: int, rng: np.random.Generator, variant: str) -> tuple[np.ndarray, np.ndarray]:
+    """Per call: the wall time, s, and whether it returned a plan."""
     tl = p.timeline
+    n_land = landing_samples(p.config.gait.landing_time, p.dt)
     k_lo, k_hi = tl.swings[0].k0, tl.swings[-1].k0 + tl.swings[-1].n
-    out, failed, solved = [], 0, 0
+    out, ok = [], []
     for _ in range(calls):
         k = int(rng.integers(k_lo, k_hi))
-        st = CoMState(
-            p.com[k, :2] + rng.normal(0.0, 0.005, 2), p.com_vel[k, :2] + rng.normal(0, 0.03, 2)
-        )
+        c, v = p.com[k, :2].copy(), p.com_vel[k, :2].copy()
+        if variant != "planned":
+            c += rng.normal(0.0, 0.005, 2)
+            v += rng.normal(0.0, 0.03, 2)
         fh = None
-        if move:
-            nxt = next((sw for sw in tl.swings if sw.k0 >= k), None)
+        if variant == "moved":
+            nxt = next((sw for sw in tl.swings if sw.k0 + sw.n - n_land > k), None)
             if nxt is not None:
-                fh = [[nxt.p_to[0] + rng.normal(0.0, 0.02), nxt.p_to[1]]]
+                out_y = 1.0 if nxt.leg == 0 else -1.0
+                dx, dy = abs(rng.normal(0.0, 0.02)), abs(rng.normal(0.0, 0.01))
+                fh = [[nxt.p_to[0] - dx, nxt.p_to[1] + out_y * dy]]
         t0 = time.perf_counter()
         try:
-            f = replan(p, float(p.t[k]), st, fh, horizon=2)
-            solved += bool(f.summary["replan"]["swings_resolved"])
+            replan(p, float(p.t[k]), CoMState(c, v), fh, horizon=2)
+            ok.append(True)
         except antislip.AntislipError:
-            failed += 1
+            ok.append(False)
         out.append(time.perf_counter() - t0)
-    return np.array(out), failed, solved
+    return np.array(out), np.array(ok)
 
 
 def main() -> None:
@@ -56,13 +64,18 @@ def main() -> None:
     print(f"antislip from {antislip.__file__}")
     print(f"plan: case 1, {p.t.size} samples, cycle {p.summary['cycle_s']:.4f} s")
     rng = np.random.default_rng(args.seed)
-    _run(p, 20, rng, False)  # warm the caches (gains, lfilter)
-    for label, move in (("footholds kept", False), ("next foothold moved", True)):
-        ts, failed, solved = _run(p, args.calls, rng, move)
+    _run(p, 20, rng, "perturbed")  # warm the caches (gains, lfilter)
+    for label, variant in (
+        ("from the planned state", "planned"),
+        ("perturbed state, footholds kept", "perturbed"),
+        ("perturbed state, next foothold moved", "moved"),
+    ):
+        ts, ok = _run(p, args.calls, rng, variant)
         print(
             f"{label}: replan median: {np.median(ts) * 1e3:.3f} ms, "
-            f"p99: {np.percentile(ts, 99) * 1e3:.3f} ms "
-            f"({args.calls} calls, {solved} re-solved a swing, {failed} raised)"
+            f"p99: {np.percentile(ts, 99) * 1e3:.3f} ms; of the {int(ok.sum())} that returned a "
+            f"plan: median {np.median(ts[ok]) * 1e3:.3f} ms, p99 "
+            f"{np.percentile(ts[ok], 99) * 1e3:.3f} ms ({args.calls - int(ok.sum())} raised)"
         )
 
 
