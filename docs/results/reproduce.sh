@@ -85,6 +85,10 @@ antislip simulate --config examples/romeo.yaml --set gait.steps=10 --set planner
 # 3-4 needs the ankle pitch past its -0.52 rad stop at the example's 0.15 m)
 antislip cases --config examples/romeo.yaml --set gait.steps=2 --set gait.cycle=1.0 \
   --set gait.step_length=0.1 --out "$R/cases_romeo" --quiet
+# push recovery: the stabilizer alone against replanning with step adjustment, at the default
+# gait (on the slip limit) and at a 0.8 s cycle (yaw reserve)
+antislip pushes --out "$R/pushes" --quiet
+antislip pushes --config docs/results/pushes_cycle08.yaml --out "$R/pushes_cycle08" --quiet
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"
