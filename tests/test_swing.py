@@ -7,10 +7,12 @@ from hypothesis import strategies as st
 
 from antislip import InfeasibleGait
 from antislip.swing import (
+    _reach_at_rest,
     acceleration_bounds,
     bang_coast_bang,
     landing_samples,
     landing_z,
+    least_acceleration_x,
     lift_z,
     max_bang_bang_distance,
     min_swing_time,
@@ -183,3 +185,37 @@ def test_a_landing_that_misses_is_a_named_error_not_an_assert():
     with pytest.raises(InfeasibleGait, match="numerical") as ei:
         bang_coast_bang_batch(np.vstack([b, b]), np.vstack([b, b]), [0.88, 0.44], dt)
     assert "\n" not in str(ei.value)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n=st.integers(2, 400),
+    seed=st.integers(0, 10_000),
+    v0=st.floats(-0.5, 2.0),
+    frac=st.floats(-0.2, 1.2),
+)
+def test_property_least_acceleration_lands_at_rest_within_the_bounds_or_says_why(n, seed, v0, frac):
+    """The swing re-timed in the air: from speed v0 it lands at D at rest without leaving
+    the bounds whenever D lies between the nearest and the farthest landing at rest (the
+    bang-bang extremes); otherwise it is a named yaw-friction error, never a silent miss."""
+    rng = np.random.default_rng(seed)
+    dt = 1e-3
+    up = rng.uniform(2.0, 12.0, n)
+    dn = rng.uniform(2.0, 12.0, n)
+    near, far = _reach_at_rest(up, dn, v0, dt)
+    if not np.isfinite(far):
+        with pytest.raises(InfeasibleGait, match="swing in the air"):
+            least_acceleration_x(up, dn, v0, 0.1, dt)
+        return
+    d = near + frac * (far - near)
+    if frac < -1e-9 or frac > 1 + 1e-9:
+        with pytest.raises(InfeasibleGait, match="swing in the air"):
+            least_acceleration_x(up, dn, v0, d, dt)
+        return
+    s = least_acceleration_x(up, dn, v0, d, dt)
+    assert s.x[0] == 0.0 and s.x[-1] == d and s.v[0] == v0 and s.v[-1] == 0.0
+    assert np.all(s.a[:-1] <= up * (1 + 1e-9)) and np.all(-s.a[:-1] <= dn * (1 + 1e-9))
+    # the motion the held accelerations give really ends there
+    v = v0 + np.cumsum(s.a[:-1]) * dt
+    x = np.cumsum(np.concatenate([[v0], v[:-1]]) * dt + 0.5 * s.a[:-1] * dt * dt)
+    assert abs(x[-1] - d) <= 1e-9 and abs(v[-1]) <= 1e-6

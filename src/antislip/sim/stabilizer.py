@@ -105,8 +105,6 @@ __all__ = ["Stabilizer", "LOG_NAMES"]
 
 SWING_SETTLE_S = 0.03  # [s] time constant that clears a lifted foot's offsets
 REPLAN_GAP_S = 0.05  # [s] after a replan, the next one a push triggers waits at least this
-#: replan at every touch-down, not only when the DCM error is more than the sole can take
-EVERY_TOUCHDOWN = False
 #: after a push, the touch-downs that replan whatever the DCM error (the walk settles on the
 #: replanned reference rather than on feedback alone)
 RECOVERY_STEPS = 4
@@ -250,7 +248,6 @@ class Stabilizer:
         self.last_replan = -(10**9)
         self.replan_gap = int(round(REPLAN_GAP_S / dt))
         self.confirm = max(int(round(PUSH_CONFIRM_S / dt)), 1)
-        self.every_touchdown = EVERY_TOUCHDOWN
         self.recovering = 0  # touch-downs left that replan whatever the DCM error
         self.n_land = landing_samples(cfg.gait.landing_time, dt)
 
@@ -411,7 +408,7 @@ class Stabilizer:
             # more than the sole can take, or the steps that follow a push; both feet on the
             # floor (an estimate taken while a foot bounces is not one to step on)
             settled = contact[0] and contact[1]
-            if settled and (ex > 0 or ey > 0 or self.recovering > 0 or self.every_touchdown):
+            if settled and (ex > 0 or ey > 0 or self.recovering > 0):
                 self.recovering = RECOVERY_STEPS if (ex > 0 or ey > 0) else self.recovering - 1
                 self._replan(j, (cx, cy), (vx, vy), s_td + 1)
                 self.last_replan = j
