@@ -9,31 +9,13 @@ from hypothesis import strategies as st
 
 from antislip import AntislipError, ConfigError, InfeasibleGait, load_config, plan
 from antislip.footsteps import DOUBLE
+from antislip.planner import SERIES
 from antislip.replanner import CoMState, replan
 from antislip.swing import landing_samples
 from antislip.zmp import compensated_pendulum_zmp
 
 ROOT = Path(__file__).resolve().parents[1]
-FIELDS = (
-    "t",
-    "com",
-    "com_vel",
-    "com_acc",
-    "zmp_ref",
-    "zmp_pend_ref",
-    "zmp_pend",
-    "zmp_model",
-    "ankle_left",
-    "ankle_right",
-    "ankle_acc_left",
-    "ankle_acc_right",
-    "pelvis",
-    "support",
-    "mz_required",
-    "mz_pend",
-    "t_fcri",
-    "q",
-)
+FIELDS = SERIES[:-2]  # the three-mass arrays are the model's own in a three-mass plan
 
 
 @pytest.fixture(scope="module")

@@ -329,14 +329,18 @@ def cmd_cases(args: argparse.Namespace) -> int:
     return 0
 
 
+def _at_least_one(args: argparse.Namespace, *names: str) -> None:
+    """Each named whole-number option >= 1, or a one-line error naming it."""
+    for name in names:
+        if getattr(args, name) < 1:
+            raise ConfigError(f"--{name}", getattr(args, name), "must be >= 1")
+
+
 def cmd_faults(args: argparse.Namespace) -> int:
     from .faults import fault_study, faults_markdown
 
     cfg = _load(args)
-    if args.workers < 1:
-        raise ConfigError("--workers", args.workers, "must be >= 1")
-    if args.strides < 1:
-        raise ConfigError("--strides", args.strides, "must be >= 1")
+    _at_least_one(args, "workers", "strides")
     cb, close = _stage_bars(not args.quiet)
     try:
         rows = fault_study(
@@ -358,10 +362,7 @@ def cmd_pushes(args: argparse.Namespace) -> int:
     from .pushes import push_study, pushes_markdown
 
     cfg = _load(args)
-    if args.workers < 1:
-        raise ConfigError("--workers", args.workers, "must be >= 1")
-    if args.strides < 1:
-        raise ConfigError("--strides", args.strides, "must be >= 1")
+    _at_least_one(args, "workers", "strides")
     axes = [a.strip() for a in args.axes.split(",") if a.strip()]
     cb, close = _stage_bars(not args.quiet)
     try:

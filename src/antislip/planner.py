@@ -78,6 +78,32 @@ def _case_config(cfg: Config, swing_x: str, comp: bool) -> Config:
     return cfg.with_overrides({"gait.swing_x": swing_x, "gait.zmp_compensation": comp})
 
 
+#: The per-sample arrays of a :class:`GaitPlan`, in ``plan.npz`` order (the last two may be
+#: ``None``).
+SERIES = (
+    "t",
+    "com",
+    "com_vel",
+    "com_acc",
+    "zmp_ref",
+    "zmp_pend_ref",
+    "zmp_pend",
+    "zmp_model",
+    "ankle_left",
+    "ankle_right",
+    "ankle_acc_left",
+    "ankle_acc_right",
+    "pelvis",
+    "support",
+    "mz_required",
+    "mz_pend",
+    "t_fcri",
+    "q",
+    "zmp_three_mass",
+    "mz_three_mass",
+)
+
+
 @dataclass(frozen=True)
 class GaitPlan:
     """A planned walk sampled at ``dt``. World frame, SI units; N samples.
@@ -164,28 +190,7 @@ class GaitPlan:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The time series as a dict of arrays (what ``plan.npz`` holds)."""
-        names = [
-            "t",
-            "com",
-            "com_vel",
-            "com_acc",
-            "zmp_ref",
-            "zmp_pend_ref",
-            "zmp_pend",
-            "zmp_model",
-            "ankle_left",
-            "ankle_right",
-            "ankle_acc_left",
-            "ankle_acc_right",
-            "pelvis",
-            "support",
-            "mz_required",
-            "mz_pend",
-            "t_fcri",
-            "q",
-            "zmp_three_mass",
-            "mz_three_mass",
-        ]
+        names = SERIES
         out = {k: getattr(self, k) for k in names}
         out["joint_names"] = np.array(self.joint_names)
         return out

@@ -32,13 +32,7 @@ import scipy.fft
 import scipy.linalg
 import scipy.signal
 
-__all__ = [
-    "PreviewGains",
-    "preview_gains",
-    "preview_track",
-    "preview_track_loop",
-    "free_response",
-]
+__all__ = ["PreviewGains", "preview_gains", "preview_track", "preview_track_loop"]
 
 
 @dataclass(frozen=True, eq=False)  # identity hash: gains are cached singletons
@@ -233,33 +227,6 @@ def preview_track(
     u = -gains.g_i * integ - np.tensordot(gains.g_x, w[1:], axes=(0, 0)) - ff
     out = np.concatenate([w[1:], u[None]], axis=0).transpose(1, 0, 2)  # (n, 4, k)
     return out[:, :, 0] if single else out
-
-
-@functools.lru_cache(maxsize=16)
-def _state_powers(gains: PreviewGains, n: int) -> np.ndarray:
-    """(n, 3, 3): the state block of M^j, j = 0..n−1, of the closed loop of :func:`_schur`
-    (cached; read-only)."""
-    M = _schur(gains)[0]
-    out = np.empty((n, 4, 4))
-    out[0] = np.eye(4)
-    for j in range(1, n):  # 4x4 products, once per gains and length
-        out[j] = M @ out[j - 1]
-    blk = np.ascontiguousarray(out[:, 1:, 1:])
-    blk.flags.writeable = False
-    return blk
-
-
-def free_response(gains: PreviewGains, dx0: np.ndarray, n: int) -> np.ndarray:
-    """The preview-controlled cart-table's response to an initial state error alone.
-
-    With the reference unchanged and the error integral Σe unchanged, a state error δx(0) =
-    [δx, δẋ, δẍ] evolves in the closed loop of Eq. 33 as δw(k) = M^k [0; δx(0)]
-    (w = [Σe, x]); this returns δx(k) for k < n, (n, 3) or (n, 3, k) for dx0 (3,) or (3, k).
-    By linearity, :func:`preview_track` from x(0) + δx(0) equals its run from x(0) plus this.
-    """
-    size = 1 << max(int(n - 1).bit_length(), 10)  # cache by powers of two
-    P = _state_powers(gains, size)[:n]
-    return np.einsum("kij,j...->ki...", P, np.asarray(dx0, dtype=float))
 
 
 def preview_track_loop(

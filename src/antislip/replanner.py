@@ -66,7 +66,7 @@ from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Timeline, move_footholds
 from .limits import sole_polygon
 from .lipm import mz_pend
-from .planner import GaitPlan, _hip_and_joints
+from .planner import SERIES, GaitPlan, _hip_and_joints
 from .swing import (
     acceleration_bounds,
     bang_coast_bang_batch,
@@ -673,30 +673,6 @@ def replan_walk(
     return Replanned(frag, k, tl2)
 
 
-_SERIES = (
-    "t",
-    "com",
-    "com_vel",
-    "com_acc",
-    "zmp_ref",
-    "zmp_pend_ref",
-    "zmp_pend",
-    "zmp_model",
-    "ankle_left",
-    "ankle_right",
-    "ankle_acc_left",
-    "ankle_acc_right",
-    "pelvis",
-    "support",
-    "mz_required",
-    "mz_pend",
-    "t_fcri",
-    "q",
-    "zmp_three_mass",
-    "mz_three_mass",
-)
-
-
 def splice(plan: GaitPlan, part: GaitPlan, timeline: Timeline) -> GaitPlan:
     """The whole walk: ``plan`` up to the first sample of ``part`` (a replan of the rest of
     it, ``horizon=None``), then ``part``; ``timeline`` is the walk's with the moved footholds
@@ -705,7 +681,7 @@ def splice(plan: GaitPlan, part: GaitPlan, timeline: Timeline) -> GaitPlan:
     if k + part.t.size != plan.t.size:
         raise ValueError("splice: the part must run to the end of the walk (horizon=None)")
     arrays = {}
-    for name in _SERIES:
+    for name in SERIES:
         a, b = getattr(plan, name), getattr(part, name)
         arrays[name] = None if a is None or b is None else np.concatenate([a[:k], b])
     summary = {**plan.summary, "replans": plan.summary.get("replans", 0) + 1}
@@ -729,5 +705,5 @@ def window(plan: GaitPlan, a: int, b: int) -> GaitPlan:
         t_ss=tl.t_ss,
         t_ds=tl.t_ds,
     )
-    arrays = {n: None if getattr(plan, n) is None else getattr(plan, n)[a:b] for n in _SERIES}
+    arrays = {n: None if getattr(plan, n) is None else getattr(plan, n)[a:b] for n in SERIES}
     return dataclasses.replace(plan, **arrays, timeline=sub, summary={**plan.summary})

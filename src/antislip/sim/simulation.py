@@ -224,14 +224,18 @@ def simulate(
     mu_used = cfg.ground.mu_static if mu is None else float(mu)
     pads_used = sim.compensate_pads and sim.feedforward == "inverse_dynamics"
     nominal = build_model(cfg, mu=mu_used)
-    ref = joint_reference(
-        plan,
-        nominal,
-        feedforward_mode=sim.feedforward,
-        compensate_pads=pads_used,
-        kp=sim.kp,
-        kv=sim.kv,
-    )
+
+    def reference_of(part: GaitPlan):  # the plan's (or a replanned stretch's) joint reference
+        return joint_reference(
+            part,
+            nominal,
+            feedforward_mode=sim.feedforward,
+            compensate_pads=pads_used,
+            kp=sim.kp,
+            kv=sim.kv,
+        )
+
+    ref = reference_of(plan)
     names = tuple(plan.joint_names)
     n_plan = plan.t.size
     sole = cfg.robot.sole
@@ -251,16 +255,6 @@ def simulate(
             position_time=sim.estimator.position_time,
             contact_force_n=st.contact_force_n,
         )
-
-        def reference_of(part: GaitPlan):  # a replanned stretch's feed-forward and Jacobians
-            return joint_reference(
-                part,
-                nominal,
-                feedforward_mode=sim.feedforward,
-                compensate_pads=pads_used,
-                kp=sim.kp,
-                kv=sim.kv,
-            )
 
         ctrl = Stabilizer(plan, ref, est, cfg, n_max, sole_polygon, reference_of)
     else:
