@@ -79,3 +79,19 @@ def test_unreachable_pose_names_time_and_distance_short():
 def test_joint_names():
     assert len(JOINT_NAMES) == 12 and JOINT_NAMES[3] == "left_knee"
     assert JOINT_NAMES[6] == "right_hip_yaw"
+
+
+def test_upright_flat_foot_closed_form_equals_the_general_branch():
+    # identity rotations take the closed form (hip yaw 0, roll −roll, pitch −β); a stack of
+    # identities takes the general branch: the two agree on random reachable poses
+    rng = np.random.default_rng(3)
+    n = 500
+    hip = np.column_stack(
+        [rng.uniform(-0.25, 0.25, n), rng.uniform(-0.12, 0.12, n), rng.uniform(0.45, 0.66, n)]
+    )
+    ankle = np.zeros((n, 3))
+    eyes = np.broadcast_to(np.eye(3), (n, 3, 3))
+    fast = leg_ik(hip, np.eye(3), ankle, np.eye(3), A, B)
+    general = leg_ik(hip, eyes, ankle, eyes, A, B)
+    np.testing.assert_allclose(fast, general, atol=1e-12)
+    assert np.all(fast[:, 0] == 0.0)

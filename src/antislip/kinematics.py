@@ -124,6 +124,13 @@ def leg_fk(
     }
 
 
+def _is_identity(R: np.ndarray) -> bool:
+    return R.shape == (3, 3) and bool(np.array_equal(R, _EYE3))
+
+
+_EYE3 = np.eye(3)
+
+
 def leg_ik(
     p_world_hip: np.ndarray,
     R_world_pelvis: np.ndarray,
@@ -166,7 +173,8 @@ def leg_ik(
     A, B = thigh_length, shank_length
     d = p_hip - p_world_ankle
     # r = R_footᵀ (hip − ankle): row-vector form d @ R_foot
-    r = d @ Rf if Rf.ndim == 2 else np.einsum("nj,nji->ni", d, Rf)
+    flat = _is_identity(Rf)
+    r = d if flat else (d @ Rf if Rf.ndim == 2 else np.einsum("nj,nji->ni", d, Rf))
     C = np.sqrt(np.einsum("ni,ni->n", r, r))
     reach = A + B
     bad = C > reach
@@ -180,9 +188,15 @@ def leg_ik(
     rx, ry, rz = r[:, 0], r[:, 1], r[:, 2]
     ankle_pitch = -np.arctan2(rx, np.sign(rz) * np.hypot(ry, rz)) - alpha
     ankle_roll = np.arctan2(ry, rz)
+    beta = knee + ankle_pitch
+    if flat and _is_identity(Rp):
+        # Upright trunk, flat foot (the three-mass robot): R = Rx(−roll) Ry(−β) itself, so
+        # hip yaw 0, hip roll −roll and hip pitch −β (cos roll > 0 as r_z > 0; |β| < π), the
+        # closed form of the general branch below without its eight transcendentals.
+        z = np.zeros_like(knee)
+        return np.stack([z, -ankle_roll, -beta, knee, ankle_pitch, ankle_roll], axis=1)
     # R = Q Rx(−roll) Ry(−knee − pitch), Q = R_pelvisᵀ R_foot; only five entries are needed.
     ca, sa = np.cos(ankle_roll), np.sin(ankle_roll)
-    beta = knee + ankle_pitch
     cb, sb = np.cos(beta), np.sin(beta)
     Q = np.swapaxes(Rp, -1, -2) @ Rf
     Q = np.broadcast_to(Q, (p_hip.shape[0], 3, 3)) if Q.ndim == 3 else Q

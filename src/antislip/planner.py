@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 
 from .config import Config, check_walk_size, config_to_dict
@@ -32,16 +33,16 @@ from .io import write_json, write_npz
 from .kinematics import JOINT_NAMES, leg_ik, range_violation
 from .limits import GaitLimits, gait_limits, sole_mean_radius
 from .lipm import cart_table_zmp, mz_pend
-from .preview import preview_gains, preview_track
+from .preview import _closed_loop, _feedforward_rows, preview_gains, preview_track
 from .provenance import provenance
 from .swing import (
-    bang_coast_bang_batch,
+    bang_coast_bang_rows,
     landing_samples,
     quartic_x,
     swing_z,
 )
-from .three_mass import point_mass_moment, zmp_of_point_masses
-from .zmp import _compensated_axis, _leg_factors, compensated_pendulum_zmp, reference_zmp
+from .three_mass import point_mass_yaw_moment, zmp_of_point_masses
+from .zmp import _leg_factors, compensated_pendulum_zmp, reference_zmp
 
 __all__ = [
     "GaitPlan",
@@ -248,6 +249,7 @@ def _swing_tracks(
     margin_nm: float,
     scale: list[float] | None = None,
     into: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    groups: list[tuple] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
     """Ankle positions and accelerations (2, N, 3) with every swing filled in; T_fcri (N,).
 
@@ -259,10 +261,10 @@ def _swing_tracks(
 
     ``into``: the (pos, acc, T_fcri) this function returned for the same plan (another
     M_z^pend): only the swings' x and ẍ are rewritten, in place (y, z, z̈ and T_fcri do not
-    depend on M_z^pend); the values are those of a fresh call.
+    depend on M_z^pend); the values are those of a fresh call. ``groups``: what
+    :func:`_swing_groups` returned for the same arguments (computed when not given).
     """
     scale = scale or [1.0] * len(tl.swings)
-    r = cfg.robot
     dt = tl.dt
     n_land = landing_samples(cfg.gait.landing_time, dt)
     if into is None:
@@ -271,47 +273,74 @@ def _swing_tracks(
         tf_all = np.full(tl.t.size, tf_rest)
     else:
         pos, acc, tf_all = into
-    profiles: dict[int, object] = {}
+    info: list[dict[str, float]] = [{} for _ in tl.swings]
     if cfg.gait.swing_x == "friction":
-        by_n: dict[int, list[int]] = {}
-        for i, sw in enumerate(tl.swings):
-            by_n.setdefault(sw.n, []).append(i)
-        for n, idx in by_n.items():
-            n_x = n - n_land
-            tf = lifts[n][2][:n_x] - margin_nm
-            # acceleration_bounds for every swing of the group at once (the same arithmetic)
-            dy = np.array([tl.swings[i].dy for i in idx])[:, None]
-            sgn = np.where(dy > 0, 1.0, -1.0)
-            k = r.m_leg * np.abs(dy)
+        for grp in groups or _swing_groups(cfg, tl, lifts, margin_nm, scale):
+            idx, n, n_x, tf, sgn, k, sc, dist = grp
             mz = np.array([mz_pend_swings[i][:n_x] for i in idx])
-            sc = np.array([float(scale[i]) for i in idx])[:, None]
-            res = bang_coast_bang_batch(
-                sc * ((tf + sgn * mz) / k),
-                sc * ((tf - sgn * mz) / k),
-                np.array([tl.swings[i].distance for i in idx]),
-                dt,
+            # acceleration_bounds for every swing of the group at once (the same arithmetic)
+            x, _, a, t_ac, t_de = bang_coast_bang_rows(
+                sc * ((tf + sgn * mz) / k), sc * ((tf - sgn * mz) / k), dist, dt
             )
-            profiles.update(zip(idx, res))
-    info = []
-    for i, sw in enumerate(tl.swings):
-        n = sw.n
-        z, zdd, tf = lifts[n]
-        sx = profiles[i] if i in profiles else quartic_x(sw.distance, n - n_land, dt)
-        sl = slice(sw.k0, sw.k0 + n + 1)
-        slx = slice(sw.k0, sw.k0 + n - n_land + 1)
-        pos[sw.leg, sl, 0] = sw.p_to[0]  # the landing phase holds the foothold's x
-        pos[sw.leg, slx, 0] = sw.p_from[0] + sx.x
-        acc[sw.leg, sl, 0] = 0.0
-        acc[sw.leg, slx, 0] = sx.a
-        if into is None:
-            pos[sw.leg, sl, 2] = sw.p_from[2] + z
-            acc[sw.leg, sl, 2] = zdd
-            acc[sw.leg, sw.k0 + n] = 0.0
-            tf_all[sw.k0 : sw.k0 + n] = tf[:-1]
-        else:
-            acc[sw.leg, sw.k0 + n, 0] = 0.0
-        info.append({"t_ac_s": sx.t_ac, "t_de_s": sx.t_de})
+            for row, i in enumerate(idx):
+                _write_swing(tl.swings[i], lifts, n_land, pos, acc, tf_all, x[row], a[row], into)
+                info[i] = {"t_ac_s": float(t_ac[row]), "t_de_s": float(t_de[row])}
+    else:
+        for i, sw in enumerate(tl.swings):
+            sx = quartic_x(sw.distance, sw.n - n_land, dt)
+            _write_swing(sw, lifts, n_land, pos, acc, tf_all, sx.x, sx.a, into)
+            info[i] = {"t_ac_s": sx.t_ac, "t_de_s": sx.t_de}
     return pos, acc, tf_all, info
+
+
+def _swing_groups(
+    cfg: Config, tl: Timeline, lifts: dict, margin_nm: float, scale: list[float]
+) -> list[tuple]:
+    """The friction swings grouped by length n, with what their bounds need that does not
+    depend on M_z^pend: (indices, n, n_x, T_fcri − margin (n_x,), sign(Δy), m|Δy|, scale
+    (each (m, 1)), travel (m,))."""
+    r = cfg.robot
+    n_land = landing_samples(cfg.gait.landing_time, tl.dt)
+    by_n: dict[int, list[int]] = {}
+    for i, sw in enumerate(tl.swings):
+        by_n.setdefault(sw.n, []).append(i)
+    out = []
+    for n, idx in by_n.items():
+        n_x = n - n_land
+        dy = np.array([tl.swings[i].dy for i in idx])[:, None]
+        out.append(
+            (
+                idx,
+                n,
+                n_x,
+                lifts[n][2][:n_x] - margin_nm,
+                np.where(dy > 0, 1.0, -1.0),
+                r.m_leg * np.abs(dy),
+                np.array([float(scale[i]) for i in idx])[:, None],
+                np.array([tl.swings[i].distance for i in idx]),
+            )
+        )
+    return out
+
+
+def _write_swing(sw, lifts, n_land, pos, acc, tf_all, x, a, into) -> None:
+    """One swing's forward x, ẍ (its first n − n_land intervals, then the foothold's x) into
+    the tracks; on a first call (``into`` None) also its z, z̈ and T_fcri."""
+    n = sw.n
+    sl = slice(sw.k0, sw.k0 + n + 1)
+    slx = slice(sw.k0, sw.k0 + n - n_land + 1)
+    pos[sw.leg, sl, 0] = sw.p_to[0]  # the landing phase holds the foothold's x
+    pos[sw.leg, slx, 0] = sw.p_from[0] + x
+    acc[sw.leg, sl, 0] = 0.0
+    acc[sw.leg, slx, 0] = a
+    if into is None:
+        z, zdd, tf = lifts[n]
+        pos[sw.leg, sl, 2] = sw.p_from[2] + z
+        acc[sw.leg, sl, 2] = zdd
+        acc[sw.leg, sw.k0 + n] = 0.0
+        tf_all[sw.k0 : sw.k0 + n] = tf[:-1]
+    else:
+        acc[sw.leg, sw.k0 + n, 0] = 0.0
 
 
 def _support_point(tl: Timeline, pos: np.ndarray) -> np.ndarray:
@@ -343,6 +372,47 @@ def _pendulum_reference(cfg: Config, zmp_ref, pos, acc, offset) -> np.ndarray:
     else:
         pend_ref = zmp_ref
     return pend_ref if offset is None else pend_ref + offset
+
+
+@numba.njit(cache=True)
+def _x_round(
+    ref_x, fac, x_legs, a_legs, off_x, mg, zc_g, m_pend, A, B, C, g_i, g_x,
+    ff_c, ff_x1, ff_ac, ff_x_end, ff_x_sum, nl, sw_k, sw_o, pend_ref, st, zmp_pend, mz_out,
+):  # fmt: skip  # pragma: no cover - compiled
+    """A later round of the fixed point on x, compiled (these rounds' cost was array overhead),
+    with the arithmetic of the numpy functions it stands for, into the round's arrays:
+    the compensated reference's x, Eq. 31 as :func:`antislip.zmp._compensated_axis` from the
+    legs' factors ``fac`` (2 legs, (m z, m (g + z̈)), N) and their x, ẍ (2, N), plus ``off_x``;
+    its preview track (:func:`antislip.preview.preview_track`, the gains' fields); the
+    pendulum ZMP's x (:func:`antislip.lipm.cart_table_zmp`, ``zc_g`` = z_c / g); and M_z^pend
+    at the swings' samples ``sw_k`` about their support ankles ``sw_o``
+    (:func:`antislip.lipm.mz_pend`). The y columns of ``st`` and ``zmp_pend`` are read.
+    """
+    n = ref_x.size
+    P = np.empty((n, 1))
+    for i in range(n):
+        r = ref_x[i]
+        corr = 0.0
+        for leg in range(2):
+            corr += fac[leg, 0, i] * a_legs[leg, i] - fac[leg, 1, i] * (x_legs[leg, i] - r)
+        P[i, 0] = (r + corr / mg) + off_x[i]
+    ff = np.empty((n, 1))
+    _feedforward_rows(ff_c, ff_x1, ff_ac, ff_x_end, ff_x_sum, nl, P, ff)
+    X0 = np.zeros((3, 1))
+    X0[0, 0] = P[0, 0]
+    out = np.empty((n, 4, 1))
+    _closed_loop(A, B, C, g_i, g_x, P, ff, X0, out)
+    for i in range(n):
+        pend_ref[i, 0] = P[i, 0]
+        for c in range(4):
+            st[i, c, 0] = out[i, c, 0]
+        zmp_pend[i, 0] = out[i, 0, 0] - zc_g * out[i, 2, 0]
+    for j in range(sw_k.size):
+        k = sw_k[j]
+        mz_out[j] = m_pend * (
+            (zmp_pend[k, 0] - sw_o[j, 0]) * st[k, 2, 1]
+            - (zmp_pend[k, 1] - sw_o[j, 1]) * st[k, 2, 0]
+        )
 
 
 def _three_mass_stage(
@@ -387,40 +457,61 @@ def _three_mass_stage(
     sw_o = np.concatenate([np.tile(sw.p_support[:2], (sw.n + 1, 1)) for sw in tl.swings])
     sw_split = np.cumsum([sw.n + 1 for sw in tl.swings])[:-1]
     mz_prev = np.concatenate(mz_sw)
+    off_x = np.zeros(tl.t.size) if offset is None else np.ascontiguousarray(offset[:, 0])
+    sc = scale or [1.0] * len(tl.swings)
+    groups = _swing_groups(cfg, tl, lifts, margin, sc) if friction else None
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
+        mz_all = None
         if not (_FAST and fixed_ref and iterations == 1 and max_iter > 1):
             # (the uncompensated first round only needs the preview's M_z^pend; later rounds
             # rewrite only the swings' x and ẍ of the first round's arrays)
             into = (pos, acc, tf_all) if _FAST and pos is not None else None
             pos, acc, tf_all, info = _swing_tracks(
-                cfg, tl, mz_sw, tf_rest, lifts, margin, scale, into=into
+                cfg, tl, mz_sw, tf_rest, lifts, margin, scale, into=into, groups=groups
             )
         if st is None or not _FAST:
             pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
             st = preview_track(gains, pend_ref)  # (N, 4, 2)
             if _FAST and not fixed_ref:  # the legs' factors in the later rounds' x
                 factors = _leg_factors([r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g)
+                fac = np.array([[mz_f, mg_f] for mz_f, mg_f in factors])  # (2 legs, 2, N)
         elif not fixed_ref:
             # The swing's y, z and ÿ = 0 do not change between rounds (_swing_tracks rewrites
             # only x and ẍ), so neither do the reference's y nor the legs' factors in its x:
             # only x is compensated and tracked again, with the same arithmetic as the whole
-            # reference (so exactly).
-            x = _compensated_axis(
+            # reference (so exactly), in one compiled call.
+            mz_all = np.empty(sw_k.size)
+            _x_round(
                 zmp_ref[:, 0],
+                fac,
+                pos[:, :, 0],
+                acc[:, :, 0],
+                off_x,
+                r.m_pend * g,
+                r.com_height / g,
                 r.m_pend,
-                factors,
-                [pos[0, :, 0], pos[1, :, 0]],
-                [acc[0, :, 0], acc[1, :, 0]],
-                g,
+                gains.A,
+                gains.B,
+                gains.C,
+                gains.g_i,
+                gains.g_x,
+                gains.ff_c,
+                gains.ff_x1,
+                gains.ff_ac,
+                gains.ff_x_end,
+                gains.ff_x_sum,
+                gains.g_p.size,
+                sw_k,
+                sw_o,
+                pend_ref,
+                st,
+                zmp_pend,
+                mz_all,
             )
-            if offset is not None:
-                x = x + offset[:, 0]
-            pend_ref = pend_ref.copy()
-            pend_ref[:, 0] = x
-            st[:, :, 0] = preview_track(gains, x)
-        zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
-        # M_z^pend about each support ankle over its swing, every swing in one call
-        mz_all = mz_pend(r.m_pend, zmp_pend[sw_k], st[sw_k, 2, :], sw_o)
+        if mz_all is None:
+            zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
+            # M_z^pend about each support ankle over its swing, every swing in one call
+            mz_all = mz_pend(r.m_pend, zmp_pend[sw_k], st[sw_k, 2, :], sw_o)
         change = float(np.max(np.abs(mz_all - mz_prev)))
         if change < pl.mpend_tol:
             break  # the arrays of this round already satisfy the limit (margin >= change)
@@ -524,15 +615,13 @@ def _check_joint_ranges(cfg: Config, t: np.ndarray, q: np.ndarray) -> None:
 
 def _three_mass_yaw(cfg, tl, com, com_acc, pos, acc) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 9 about O: (M_z^pend + M_z^swg, M_z^pend), each (N,)."""
-    r, g = cfg.robot, cfg.planner.gravity
+    r = cfg.robot
     o = _support_point(tl, pos)
-    mzp = point_mass_moment(o, com, com_acc, r.m_pend, g)[:, 2]
+    mzp = point_mass_yaw_moment(o, com, com_acc, r.m_pend)
     legs = np.zeros(tl.t.size)
     for sw in tl.swings:
         sl = slice(sw.k0, sw.k0 + sw.n)
-        legs[sl] = point_mass_moment(sw.p_support, pos[sw.leg, sl], acc[sw.leg, sl], r.m_leg, g)[
-            :, 2
-        ]
+        legs[sl] = point_mass_yaw_moment(sw.p_support, pos[sw.leg, sl], acc[sw.leg, sl], r.m_leg)
     return mzp + legs, mzp
 
 

@@ -74,7 +74,7 @@ from .swing import (
     least_acceleration_x,
     quartic_x,
 )
-from .three_mass import point_mass_moment, zmp_of_point_masses
+from .three_mass import point_mass_yaw_moment, zmp_of_point_masses
 from .zmp import reference_zmp
 
 __all__ = ["CoMState", "Replanned", "replan", "replan_walk", "splice", "window"]
@@ -568,8 +568,8 @@ def replan_walk(
             continue
         w = slice(a0 - k, a1 - k)
         o[w] = sw.p_support
-        legs[w] = point_mass_moment(sw.p_support, pos[sw.leg, w], acc[sw.leg, w], r.m_leg, g)[:, 2]
-    mz_pend_all = point_mass_moment(o, com, com_acc3, r.m_pend, g)[:, 2]
+        legs[w] = point_mass_yaw_moment(sw.p_support, pos[sw.leg, w], acc[sw.leg, w], r.m_leg)
+    mz_pend_all = point_mass_yaw_moment(o, com, com_acc3, r.m_pend)
     mz_3m = mz_pend_all + legs
     mz_required = mz_3m + (d_mb[out] if np.ndim(d_mb) else 0.0)
     tf = plan.t_fcri[k:k1]

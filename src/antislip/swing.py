@@ -37,6 +37,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.optimize import brentq
 
@@ -46,6 +47,7 @@ __all__ = [
     "SwingX",
     "bang_coast_bang",
     "bang_coast_bang_batch",
+    "bang_coast_bang_rows",
     "max_bang_bang_distance",
     "min_swing_time",
     "min_swing_time_constant",
@@ -78,127 +80,127 @@ class SwingX:
     t_de: float = float("nan")
 
 
-def _root_increasing_rows(f, lo: np.ndarray, hi: np.ndarray, levels: int = 4, pts: int = 65):
-    """Row-wise root of continuous, increasing, piecewise-linear functions.
+_UNIT = np.linspace(0.0, 1.0, 65)  # the root finder's grid on [lo, hi] (exact k/64)
 
-    ``f`` maps (m, pts) abscissae to (m, pts) values. Grid refinement (``levels`` x ``pts``
-    vectorised evaluations) brackets each root to (hi − lo)/(pts − 1)^levels; linear
-    interpolation then gives it exactly where f is linear.
+
+@numba.njit(cache=True)
+def _at(s, n):  # pragma: no cover - compiled
+    """Index of the sample left of s (in samples, clipped to [0, n]) and its offset in it."""
+    s = min(max(s, 0.0), float(n))
+    i = min(int(s), n - 1)
+    return i, s - i
+
+
+@numba.njit(cache=True)
+def _tau_of_v(v, scale, flat, rf, n, dt):  # pragma: no cover - compiled
+    """Braking time that cancels the velocity v: the row's normalised v_dn table inverted."""
+    q = min(v / scale, 1.0) + rf
+    j = min(max(np.searchsorted(flat, q), 1), n)
+    lo, hi = flat[j - 1], flat[j]
+    f = (q - lo) / (hi - lo) if hi > lo else 0.0
+    return ((j - 1) + f) * dt
+
+
+@numba.njit(cache=True)
+def _distance(t1, v_up, x_up, x_dn, scale, flat, rf, n, dt):  # pragma: no cover - compiled
+    """Travel, rest to rest, accelerating until t1, coasting, braking over the last τ(t1)."""
+    k, f = _at(t1 / dt, n)
+    g = 1 - f
+    tau = _tau_of_v(v_up[k] * g + v_up[k + 1] * f, scale, flat, rf, n, dt)
+    xu = x_up[k] * g + x_up[k + 1] * f
+    k, f = _at(tau / dt, n)
+    return xu - (x_dn[k] * (1 - f) + x_dn[k + 1] * f)
+
+
+@numba.njit(cache=True)
+def _bang_coast_bang_rows(a_up, a_dn, d, dt, unit, u, v_out, x_out, t1_out, tau_out, d_max):  # noqa: E501 # pragma: no cover
+    """Switching times (t1, τ), held accelerations u (m, n), velocity and position v, x (m, n + 1)
+    of m bang-coast-bang profiles travelling d (m,) on n intervals, and each row's bang-bang
+    travel d_max (compiled).
+
+    Under zero-order hold with fractional switching inside a sample the velocity gained by
+    accelerating until t1, and the travel it adds at the end, are piecewise linear in t1
+    (likewise for braking over the last τ), so the tables below are exact; each root is found
+    by 4 levels of a 65-point grid (which brackets it to T/65⁴) and linear interpolation,
+    first for the bang-bang switch t1 + τ(t1) = T, then for the travel min(d, d_max).
     """
-    unit = np.linspace(0.0, 1.0, pts)
-    m = lo.size
-    at = np.arange(m) * pts  # row starts of a flattened (m, pts) grid
-    for _ in range(levels):
-        x = lo[:, None] + (hi - lo)[:, None] * unit
-        y = f(x)
-        i = np.minimum(np.maximum(np.count_nonzero(y < 0, axis=1), 1), pts - 1) + at
-        i0 = i - 1
-        xf = x.ravel()
-        lo, hi = xf[i0], xf[i]
-    yf = y.ravel()  # the last level's values at its bracket
-    ylo, yhi = yf[i0], yf[i]
-    ylo = np.minimum(ylo, 0.0)
-    yhi = np.maximum(yhi, 0.0)
-    den = np.where(yhi > ylo, yhi - ylo, 1.0)
-    return lo - ylo * (hi - lo) / den
-
-
-class _BangRows:
-    """Switching-time maps of m bang-coast-bang profiles on n intervals (rows of (m, n) bounds).
-
-    Under zero-order hold with fractional switching inside a sample, the velocity gained by
-    accelerating until t1 and the travel it adds at the end are piecewise linear in t1 (and
-    likewise for braking over the last τ), so every map below is exact.
-    """
-
-    def __init__(self, a_up: np.ndarray, a_dn: np.ndarray, dt: float) -> None:
-        m, n = a_up.shape
-        self.m, self.n, self.dt = m, n, dt
-        self.rows = np.arange(m)[:, None]
-        self.base = self.rows * (n + 1)  # row starts in the flattened (m, n + 1) tables
-        w = n - np.arange(n) - 0.5  # weight of an interval's acceleration in the end position
-
-        def table(a: np.ndarray, scale: float) -> np.ndarray:  # [0, cumsum(a)] * scale
-            out = np.empty((m, n + 1))
-            out[:, 0] = 0.0
-            np.cumsum(a, axis=1, out=out[:, 1:])
-            out *= scale
-            return out
-
-        self.v_up = table(a_up, dt)
-        x_up = table(a_up * w, dt)
-        x_up *= dt
-        self.x_up = x_up
-        v_dn = table(a_dn[:, ::-1], dt)
-        x_dn = table((a_dn * w)[:, ::-1], dt)
-        x_dn *= dt
-        self.x_dn = x_dn
-        # Row-wise inverse of the increasing v_dn: normalise each row to [0, 1], offset it by
-        # its row index, and one global searchsorted serves every row.
-        self.scale = v_dn[:, -1:]
-        self.flat = (v_dn / self.scale + self.rows).ravel()
-
-        # Flat copies for the gathers: each table, and each shifted by one entry (the right
-        # end of an interval at the index of its left end; ``flat``: the entry before).
-        def ends(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            t = t.ravel()
-            return t, np.append(t[1:], 0.0)
-
-        self._v_up, self._v_up_r = ends(self.v_up)
-        self._x_up, self._x_up_r = ends(x_up)
-        self._x_dn, self._x_dn_r = ends(x_dn)
-        self._flat_l = np.roll(self.flat, 1)
-        self._rows_f = self.rows.astype(float)
-        self._j_lo, self._j_hi = self.base + 1, self.base + n  # clip range of flat indices
-        f2 = self.flat.reshape(m, n + 1)
-        self._all_up = bool(np.all(f2[:, 1:] > f2[:, :-1]))  # no equal neighbours in a row
-
-    def _at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Flat index of the sample left of s (in samples), and the weights of it and of the
-        sample right of it."""
-        s = np.minimum(np.maximum(s, 0.0), self.n)
-        i = np.minimum(s.astype(int), self.n - 1)
-        f = s - i
-        return i + self.base, 1 - f, f
-
-    def _lin(self, table: np.ndarray, s: np.ndarray) -> np.ndarray:  # uniform-grid interp
-        k, g, f = self._at(s)
-        flat = table.ravel()
-        return flat[k] * g + flat[k + 1] * f
-
-    def _tau_of_v(self, v: np.ndarray) -> np.ndarray:
-        """Braking time that cancels the velocity v (m, p), s."""
-        q = np.minimum(v / self.scale, 1.0) + self._rows_f
-        j = np.searchsorted(self.flat, q.ravel()).reshape(q.shape)
-        j = np.minimum(np.maximum(j, self._j_lo), self._j_hi)
-        lo = self._flat_l[j]
-        hi = self.flat[j]
-        if self._all_up:  # hi > lo everywhere: the guarded division below without its guard
-            f = (q - lo) / (hi - lo)
-        else:
-            up = hi > lo
-            f = np.where(up, (q - lo) / np.where(up, hi - lo, 1.0), 0.0)
-        return (j - self._j_lo + f) * self.dt
-
-    def tau_of(self, t1: np.ndarray) -> np.ndarray:
-        """Braking time that cancels the velocity gained by accelerating until t1, s."""
-        k, g, f = self._at(t1 / self.dt)
-        return self._tau_of_v(self._v_up[k] * g + self._v_up_r[k] * f)
-
-    def distance(self, t1: np.ndarray) -> np.ndarray:
-        """Travel, rest to rest, when accelerating until t1 (then coasting and braking), m."""
-        k, g, f = self._at(t1 / self.dt)
-        tau = self._tau_of_v(self._v_up[k] * g + self._v_up_r[k] * f)
-        x_up = self._x_up[k] * g + self._x_up_r[k] * f
-        k, g, f = self._at(tau / self.dt)
-        return x_up - (self._x_dn[k] * g + self._x_dn_r[k] * f)
-
-    def t1_bang_bang(self) -> np.ndarray:
-        """Switching time of the pure bang-bang profile (no coast), per row, s."""
-        T = self.n * self.dt
-        return _root_increasing_rows(
-            lambda t1: t1 + self.tau_of(t1) - T, np.zeros(self.m), np.full(self.m, T)
-        )
+    m, n = a_up.shape
+    T = n * dt
+    pts = unit.size
+    v_up = np.empty(n + 1)
+    x_up = np.empty(n + 1)
+    v_dn = np.empty(n + 1)
+    x_dn = np.empty(n + 1)
+    flat = np.empty(n + 1)
+    xs = np.empty(pts)
+    ys = np.empty(pts)
+    for r in range(m):
+        # [0, cumsum(a)] · dt (· dt): numpy's cumsum adds in order, as here
+        s1 = s2 = s3 = s4 = 0.0
+        v_up[0] = x_up[0] = v_dn[0] = x_dn[0] = 0.0
+        for j in range(n):
+            jr = n - 1 - j
+            s1 += a_up[r, j]
+            s2 += a_up[r, j] * (n - j - 0.5)
+            s3 += a_dn[r, jr]
+            s4 += a_dn[r, jr] * (n - jr - 0.5)
+            v_up[j + 1], x_up[j + 1], v_dn[j + 1], x_dn[j + 1] = s1, s2, s3, s4
+        for j in range(n + 1):
+            v_up[j] *= dt
+            x_up[j] = (x_up[j] * dt) * dt
+            v_dn[j] *= dt
+            x_dn[j] = (x_dn[j] * dt) * dt
+        scale = v_dn[n]
+        rf = float(r)  # (the rows' tables were offset by their index in one flat array)
+        for j in range(n + 1):
+            flat[j] = v_dn[j] / scale + rf
+        for stage in range(2):
+            lo, hi = 0.0, T if stage == 0 else t1_out[r]
+            target = 0.0
+            i = 1
+            for _level in range(4):
+                span = hi - lo
+                for p in range(pts):
+                    xs[p] = lo + span * unit[p]
+                    if stage == 0:  # bang-bang: t1 + τ(t1) − T
+                        k, f = _at(xs[p] / dt, n)
+                        v = v_up[k] * (1 - f) + v_up[k + 1] * f
+                        ys[p] = (xs[p] + _tau_of_v(v, scale, flat, rf, n, dt)) - T
+                    else:
+                        ys[p] = _distance(xs[p], v_up, x_up, x_dn, scale, flat, rf, n, dt)
+                if stage == 1:
+                    if _level == 0:  # the first grid ends at t1_max: its travel is d_max
+                        d_max[r] = ys[pts - 1]
+                        target = min(d[r], d_max[r])
+                    for p in range(pts):
+                        ys[p] -= target
+                cnt = 0
+                for p in range(pts):
+                    if ys[p] < 0:
+                        cnt += 1
+                i = min(max(cnt, 1), pts - 1)
+                lo, hi = xs[i - 1], xs[i]
+            ylo, yhi = min(ys[i - 1], 0.0), max(ys[i], 0.0)
+            den = yhi - ylo if yhi > ylo else 1.0
+            t1_out[r] = lo - ylo * (hi - lo) / den
+        if d[r] <= 0:
+            t1_out[r] = 0.0
+        k, f = _at(t1_out[r] / dt, n)
+        v = v_up[k] * (1 - f) + v_up[k + 1] * f
+        tau = _tau_of_v(v, scale, flat, rf, n, dt)
+        tau_out[r] = tau
+        for j in range(n):
+            alpha = min(max(t1_out[r] / dt - j, 0.0), 1.0)
+            beta = min(max(tau / dt - (n - 1 - j), 0.0), 1.0)
+            u[r, j] = a_up[r, j] * alpha - a_dn[r, j] * beta
+        # v = [0, cumsum(u) dt], x = [0, cumsum(v dt + u dt²/2)], in numpy's order
+        su = sx = 0.0
+        v_out[r, 0] = x_out[r, 0] = 0.0
+        for j in range(n):
+            su += u[r, j]
+            sx += v_out[r, j] * dt + 0.5 * u[r, j] * dt * dt
+            v_out[r, j + 1] = su * dt
+            x_out[r, j + 1] = sx
 
 
 def _check_bounds(a_up: np.ndarray, a_dn: np.ndarray) -> None:
@@ -213,12 +215,20 @@ def _check_bounds(a_up: np.ndarray, a_dn: np.ndarray) -> None:
         )
 
 
+def _solve_rows(a_up: np.ndarray, a_dn: np.ndarray, d: np.ndarray, dt: float):
+    """(u (m, n), v, x (m, n + 1), t1, τ, d_max (m,)) of :func:`_bang_coast_bang_rows`."""
+    m, n = a_up.shape
+    u, v, x = np.empty((m, n)), np.empty((m, n + 1)), np.empty((m, n + 1))
+    t1, tau, d_max = np.empty(m), np.empty(m), np.empty(m)
+    _bang_coast_bang_rows(a_up, a_dn, d, float(dt), _UNIT, u, v, x, t1, tau, d_max)
+    return u, v, x, t1, tau, d_max
+
+
 def max_bang_bang_distance(a_up: np.ndarray, a_dn: np.ndarray, dt: float) -> float:
     """Largest travel, m, reachable from rest to rest within the bounds (pure bang-bang)."""
     a_up, a_dn = np.atleast_2d(a_up).astype(float), np.atleast_2d(a_dn).astype(float)
     _check_bounds(a_up, a_dn)
-    b = _BangRows(a_up, a_dn, dt)
-    return float(b.distance(b.t1_bang_bang()[:, None])[0, 0])
+    return float(_solve_rows(a_up, a_dn, np.zeros(1), dt)[5][0])
 
 
 def bang_coast_bang(a_up: np.ndarray, a_dn: np.ndarray, distance_m: float, dt: float) -> SwingX:
@@ -243,47 +253,37 @@ def bang_coast_bang_batch(
     a_up: np.ndarray, a_dn: np.ndarray, distance_m: np.ndarray, dt: float
 ) -> list[SwingX]:
     """:func:`bang_coast_bang` for m swings of equal length at once (rows of (m, n) bounds)."""
+    x, v, a, t1, tau = bang_coast_bang_rows(a_up, a_dn, distance_m, dt)
+    return [
+        SwingX(x=x[r], v=v[r], a=a[r], t_ac=float(t1[r]), t_de=float(tau[r]))
+        for r in range(x.shape[0])
+    ]
+
+
+def bang_coast_bang_rows(
+    a_up: np.ndarray, a_dn: np.ndarray, distance_m: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`bang_coast_bang_batch` as arrays: x, v, a (m, n + 1) and t_ac, t_de (m,)."""
     a_up, a_dn = np.atleast_2d(a_up).astype(float), np.atleast_2d(a_dn).astype(float)
     d = np.atleast_1d(np.asarray(distance_m, dtype=float))
     _check_bounds(a_up, a_dn)
-    b = _BangRows(a_up, a_dn, dt)
     m, n = a_up.shape
-    t1_max = b.t1_bang_bang()
-    target = None
-
-    def excess(s: np.ndarray) -> np.ndarray:  # travel beyond min(D, d_max) at s
-        nonlocal target
-        dist = b.distance(s)
-        if target is None:
-            # The root finder's first grid ends at t1_max itself (0 + t1_max * 1.0), so its
-            # last column is d_max: the largest travel, checked before any root is used.
-            d_max = dist[:, -1]
-            if np.any(d > d_max * (1 + 1e-12)):
-                i = int(np.argmax(d - d_max))
-                raise InfeasibleGait(
-                    "yaw friction (Eqs. 20-24): swing travel",
-                    float(d[i]),
-                    float(d_max[i]),
-                    "m",
-                    f"the swing of {n * dt:.4f} s is too short for this travel",
-                )
-            target = np.minimum(d, d_max)
-        return dist - target[:, None]
-
-    t1 = _root_increasing_rows(excess, np.zeros(m), t1_max)
-    t1 = np.where(d <= 0, 0.0, t1)
-    tau = b.tau_of(t1[:, None])[:, 0]
-    k = np.arange(n)
-    alpha = np.minimum(np.maximum(t1[:, None] / dt - k, 0.0), 1.0)
-    beta = np.minimum(np.maximum(tau[:, None] / dt - (n - 1 - k), 0.0), 1.0)
-    u = a_up * alpha - a_dn * beta
-    z = np.zeros((m, 1))
-    v = np.hstack([z, np.cumsum(u, axis=1) * dt])
-    x = np.hstack([z, np.cumsum(v[:, :-1] * dt + 0.5 * u * dt * dt, axis=1)])
+    u, v, x, t1, tau, d_max = _solve_rows(a_up, a_dn, d, dt)
+    if np.any(d > d_max * (1 + 1e-12)):
+        i = int(np.argmax(d - d_max))
+        raise InfeasibleGait(
+            "yaw friction (Eqs. 20-24): swing travel",
+            float(d[i]),
+            float(d_max[i]),
+            "m",
+            f"the swing of {n * dt:.4f} s is too short for this travel",
+        )
     # The switching times are exact to ~1e-15 s; remove the last ulps so the landing is exact.
-    err = max(float(np.max(np.abs(x[:, -1] - np.maximum(d, 0)))), float(np.max(np.abs(v[:, -1]))))
-    if err > 1e-9 * max(1.0, float(np.max(np.abs(d)))):
-        i = int(np.argmax(np.abs(x[:, -1] - np.maximum(d, 0)) + np.abs(v[:, -1])))
+    d0 = np.maximum(d, 0.0)
+    miss = np.abs(x[:, -1] - d0)
+    err = max(float(miss.max()), float(np.abs(v[:, -1]).max()))
+    if err > 1e-9 * max(1.0, float(np.abs(d).max())):
+        i = int(np.argmax(miss + np.abs(v[:, -1])))
         raise InfeasibleGait(
             "numerical: bang-coast-bang swing (Eqs. 20-25) landing",
             float(err),
@@ -293,12 +293,12 @@ def bang_coast_bang_batch(
             "1e-9 m in whole samples: the acceleration bounds are too large for the sample "
             "period (check the masses, sole and gravity)",
         )
-    x[:, -1] = np.maximum(d, 0.0)
+    x[:, -1] = d0
     v[:, -1] = 0.0
-    a_held = np.hstack([u, z])
-    return [
-        SwingX(x=x[r], v=v[r], a=a_held[r], t_ac=float(t1[r]), t_de=float(tau[r])) for r in range(m)
-    ]
+    a_held = np.empty((m, n + 1))
+    a_held[:, :n] = u
+    a_held[:, n] = 0.0
+    return x, v, a_held, t1, tau
 
 
 def min_swing_time_constant(distance_m: float, acc_max: float) -> float:

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["point_mass_moment", "total_moment", "zmp_of_point_masses"]
+__all__ = ["point_mass_moment", "point_mass_yaw_moment", "total_moment", "zmp_of_point_masses"]
 
 
 def point_mass_moment(
@@ -47,6 +47,23 @@ def point_mass_moment(
     r = np.asarray(p_world_mass, dtype=float) - np.asarray(p_world_point, dtype=float)
     f = mass * (np.asarray(a_world_mass, dtype=float) + np.array([0.0, 0.0, g]))
     return np.cross(r, f)
+
+
+def point_mass_yaw_moment(
+    p_world_point: np.ndarray, p_world_mass: np.ndarray, a_world_mass: np.ndarray, mass: float
+) -> np.ndarray:
+    """M_z of Eq. 2 alone (Eq. 8), (N,) N*m: M_z = −m ẍ (y − y_P) + m ÿ (x − x_P), with the
+    arithmetic of :func:`point_mass_moment`'s z (so the same values) at a third of the work.
+
+    Args:
+        p_world_point: P, (N, 2+) or (2+,), m.
+        p_world_mass: mass position, (N, 2+), m.
+        a_world_mass: mass acceleration, (N, 2+), m/s².
+        mass: kg.
+    """
+    p, q, a = (np.asarray(v, dtype=float) for v in (p_world_point, p_world_mass, a_world_mass))
+    rx, ry = q[..., 0] - p[..., 0], q[..., 1] - p[..., 1]
+    return rx * (mass * a[..., 1]) - ry * (mass * a[..., 0])
 
 
 def total_moment(
