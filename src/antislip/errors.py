@@ -6,7 +6,7 @@ exit code 2; library users can catch the specific class and read its fields.
 
 from __future__ import annotations
 
-__all__ = ["AntislipError", "ConfigError", "InfeasibleGait", "UnreachablePose"]
+__all__ = ["AntislipError", "ConfigError", "InfeasibleGait", "SoleSlides", "UnreachablePose"]
 
 
 class AntislipError(Exception):
@@ -58,6 +58,28 @@ class InfeasibleGait(AntislipError):
 
     def __reduce__(self):  # picklable across worker processes
         return (type(self), (self.limit, self.required, self.available, self.unit, self.hint))
+
+
+class SoleSlides(InfeasibleGait):
+    """A sole is asked to transmit a tangential force beyond Coulomb's mu N: it slides, and no
+    yaw friction is left (:mod:`antislip.limit_surface`).
+
+    Attributes (those of :class:`InfeasibleGait`, in N):
+        required: |f_t|, N.
+        available: mu N, N.
+    """
+
+    def __init__(self, required: float, available: float) -> None:
+        super().__init__(
+            "tangential friction of the sole (|f_t| <= mu N)",
+            required,
+            available,
+            "N",
+            "the sole slides: no yaw friction left",
+        )
+
+    def __reduce__(self):  # picklable across worker processes
+        return (type(self), (self.required, self.available))
 
 
 class UnreachablePose(AntislipError):

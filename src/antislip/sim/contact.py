@@ -51,6 +51,7 @@ import mujoco
 import numpy as np
 
 from ..friction import mean_radius_rectangle
+from ..limit_surface import pad_layout, polygon_pad_layout, simpson_weights_1d
 
 __all__ = [
     "DEFAULT_PAD_DEFLECTION",
@@ -110,6 +111,8 @@ PAD_PRIORITY: int = 1
 
 
 # --------------------------------------------------------------------------- geometry
+# The pad grid itself (simpson_weights_1d, pad_layout, polygon_pad_layout) is the sole's
+# quadrature, pure numpy: it lives in antislip.limit_surface and is re-exported here.
 
 
 def mean_sole_radius(sole_length: float, sole_width: float) -> float:
@@ -123,57 +126,6 @@ def mean_sole_radius(sole_length: float, sole_width: float) -> float:
     if sole_length <= 0.0 or sole_width <= 0.0:
         raise ValueError("sole dimensions must be positive")
     return mean_radius_rectangle(sole_length, sole_width)
-
-
-def simpson_weights_1d(n: int) -> np.ndarray:
-    """Quadrature weights on ``n`` equally spaced nodes covering [-1/2, 1/2], summing to 1.
-
-    Composite Simpson (1, 4, 2, 4, ..., 4, 1) for odd ``n >= 3``; trapezoid
-    (1, 2, ..., 2, 1) for even ``n``; ``[1]`` for ``n = 1``.
-    """
-    if n < 1:
-        raise ValueError("n must be >= 1")
-    if n == 1:
-        return np.ones(1)
-    w = np.ones(n)
-    if n % 2 == 1:
-        w[1:-1:2] = 4.0
-        w[2:-1:2] = 2.0
-    else:
-        w[1:-1] = 2.0
-    return w / w.sum()
-
-
-def pad_layout(
-    sole_length: float, sole_width: float, nx: int = 5, ny: int = 5
-) -> tuple[np.ndarray, np.ndarray]:
-    """Pad positions and load weights on a sole centred on the foot-frame origin.
-
-    The ``nx x ny`` pads lie on an equally spaced grid that reaches the sole
-    edges (``x`` in ``[-L/2, L/2]``, ``y`` in ``[-W/2, W/2]``).  The weights are
-    the tensor product of :func:`simpson_weights_1d`; they sum to 1 and are the
-    fraction of the normal load each pad carries under a centred load (the pad
-    stiffness is made proportional to them).  With these weights
-    ``sum_i w_i |p_i|`` approximates the mean radius ``rbar`` (5 x 5 on
-    0.25 x 0.15 m: 1.0063 rbar).
-
-    Args:
-        sole_length: sole length along foot x (m).
-        sole_width: sole width along foot y (m).
-        nx, ny: number of pads along x and y (odd numbers use Simpson's rule).
-
-    Returns:
-        ``(xy, w)``: pad positions ``(nx*ny, 2)`` in m, x-major order
-        (``i = ix * ny + iy``), and weights ``(nx*ny,)`` summing to 1.
-    """
-    if nx < 1 or ny < 1:
-        raise ValueError("nx and ny must be >= 1")
-    xs = np.linspace(-sole_length / 2, sole_length / 2, nx) if nx > 1 else np.zeros(1)
-    ys = np.linspace(-sole_width / 2, sole_width / 2, ny) if ny > 1 else np.zeros(1)
-    gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    xy = np.column_stack([gx.ravel(), gy.ravel()])
-    w = np.outer(simpson_weights_1d(nx), simpson_weights_1d(ny)).ravel()
-    return xy, w / w.sum()
 
 
 def covered_half_lengths(
@@ -193,37 +145,6 @@ def covered_polygon(sole_length: float, sole_width: float, nx: int = 5, ny: int 
     """Counter-clockwise corners ``(4, 2)`` (m, foot frame) of the covered support rectangle."""
     hx, hy = covered_half_lengths(sole_length, sole_width, nx, ny)
     return np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
-
-
-def polygon_pad_layout(
-    polygon: np.ndarray, nx: int = 5, ny: int = 5
-) -> tuple[np.ndarray, np.ndarray]:
-    """Pad positions and weights on a convex sole polygon (foot frame, m, counter-clockwise).
-
-    The :func:`pad_layout` grid of the polygon's bounding box (Simpson weights), with every
-    node outside the polygon moved to its nearest point on the polygon's boundary, weight kept:
-    the pads still reach the sole's extremes, and a polygon that fills its box (a rectangle)
-    gives exactly :func:`pad_layout`. Moving a node changes ``sum_i w_i |p_i|`` a little against
-    the polygon's own mean radius; :func:`antislip.friction.mean_radius_polygon` states that of
-    the polygon (``antislip robot`` prints both).
-    """
-    poly = np.asarray(polygon, dtype=float)
-    lo, hi = poly.min(axis=0), poly.max(axis=0)
-    xy, w = pad_layout(float(hi[0] - lo[0]), float(hi[1] - lo[1]), nx, ny)
-    xy = xy + (lo + hi) / 2
-    return np.array([_into_polygon(p, poly) for p in xy]), w
-
-
-def _into_polygon(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """``p`` if inside the convex ccw polygon (1 µm tolerance), else its nearest boundary point."""
-    a, b = poly, np.roll(poly, -1, axis=0)
-    e = b - a
-    cross = e[:, 0] * (p[1] - a[:, 1]) - e[:, 1] * (p[0] - a[:, 0])
-    if np.all(cross >= -1e-6 * np.linalg.norm(e, axis=1)):
-        return p
-    t = np.clip(np.einsum("ij,ij->i", p - a, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
-    near = a + t[:, None] * e
-    return near[int(np.argmin(np.linalg.norm(near - p, axis=1)))]
 
 
 def sole_pad_layout(sole, nx: int = 5, ny: int = 5) -> tuple[np.ndarray, np.ndarray]:
