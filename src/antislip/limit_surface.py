@@ -60,7 +60,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy import optimize
 
 from .errors import ConfigError, SoleSlides
 
@@ -208,9 +207,18 @@ def pressure_loads(
     linear in the CoP, a = J^-1 (cop - r_c) with J = sum w (r - r_c)(r - r_c)^T / sum w. A CoP
     further out makes the plane negative on the far side: that part of the sole lifts off
     (p = 0 there), the pressure stays linear on the part in contact, and a is solved for
-    (scipy ``root``) so that the clipped distribution still has the requested CoP; the contact
+    so that the clipped distribution still has the requested CoP; the contact
     area shrinks towards the sole's edge as the CoP approaches it. A CoP on or outside the
     sole's support (the convex hull of its points) raises :class:`ConfigError`.
+
+    The plane is found as the minimiser of the convex, once differentiable
+
+        F(q) = 1/2 sum_i w_i max(0, q . x_i)² - q . (1, cop - r_c),   x_i = (1, r_i - r_c),
+
+    whose gradient vanishes exactly when the loads w_i max(0, q . x_i) sum to 1 and have their
+    centre at the CoP (the equilibrium of a rigid foot on unilateral springs of stiffness w_i,
+    which is what the pads of :mod:`antislip.sim.contact` are); F is bounded below iff the CoP
+    is inside the support. Semismooth Newton with backtracking.
 
     Args:
         points: (n, 2) quadrature points, sole frame, m.
@@ -237,20 +245,32 @@ def pressure_loads(
         raise ConfigError("cop_m", cop_m, "must be a finite (x, y) pair, m")
     if not _strictly_inside_hull(cop, r):
         raise ConfigError("cop_m", cop_m, "must lie strictly inside the sole's support polygon")
-    d = r - centroid
-    jac = (w[:, None, None] * d[:, :, None] * d[:, None, :]).sum(axis=0) / w.sum()
-    a0 = np.linalg.lstsq(jac, cop - centroid, rcond=None)[0]
-
-    def cop_of(a: np.ndarray) -> np.ndarray:
-        p = w * np.maximum(0.0, 1.0 + d @ a)
-        return p @ r / p.sum()
-
-    if np.min(1.0 + d @ a0) < 0.0:  # the sole lifts off on the far side: solve the clipped CoP
-        sol = optimize.root(lambda a: (cop_of(a) - cop) * 1e3, a0, method="hybr", tol=1e-14)
-        a0 = sol.x
-        if np.linalg.norm(cop_of(a0) - cop) > COP_TOL:
-            raise ConfigError("cop_m", cop_m, "no linear pressure on the sole has this CoP")
-    p = w * np.maximum(0.0, 1.0 + d @ a0)
+    scale = float(np.ptp(r, axis=0).max())
+    x = np.column_stack([np.ones(len(r)), (r - centroid) / scale])  # (1, r - r_c) per point
+    target = np.concatenate([[1.0], (cop - centroid) / scale])
+    q = np.array([1.0, 0.0, 0.0]) / w.sum()
+    for _ in range(MAX_NEWTON):  # semismooth Newton on the convex F(q) (docstring)
+        p = np.maximum(0.0, x @ q)
+        grad = x.T @ (w * p) - target
+        if np.linalg.norm(grad) <= 1e-13:
+            break
+        on = p > 0
+        hess = (x[on] * w[on, None]).T @ x[on]
+        step = -np.linalg.lstsq(hess, grad, rcond=None)[0]
+        f0 = 0.5 * w @ p**2 - target @ q
+        t = 1.0
+        while t > 1e-12:
+            qt = q + t * step
+            if (
+                0.5 * w @ np.maximum(0.0, x @ qt) ** 2 - target @ qt
+                <= f0 + ARMIJO * t * grad @ step
+            ):
+                break
+            t *= 0.5
+        q = q + t * step
+    p = w * np.maximum(0.0, x @ q)
+    if np.linalg.norm(p @ r / p.sum() - cop) > COP_TOL:
+        raise ConfigError("cop_m", cop_m, "no linear pressure on the sole has this CoP")
     return n_total * p / p.sum()
 
 
