@@ -108,3 +108,19 @@ def test_simulate_command_in_both_loops(tmp_path, capsys):
         assert m["control"] == loop and m["completed"] is True
         printed = capsys.readouterr().out
         assert "completed 1 of 1 strides" in printed and "foot slip total" in printed
+
+
+def test_limit_surface_writes_the_table_and_the_figure(tmp_path, capsys):
+    out = tmp_path / "ls"
+    rc = main(
+        ["limit-surface", "--out", str(out), "--loads", "300", "--fractions", "0.6",
+         "--directions", "y", "--quiet"]
+    )  # fmt: skip
+    assert rc == 0
+    rows = json.loads((out / "limit_surface.json").read_text())["rows"]
+    assert len(rows) == 1 and rows[0]["direction"] == "y"
+    assert abs(rows[0]["error_exact_pct"]) < 0.5
+    assert (out / "limit_surface.png").stat().st_size > 0
+    assert "| 300 | 0.75 | y | 0.6 |" in capsys.readouterr().out
+    assert main(["limit-surface", "--out", str(out), "--fractions", "0,1.2", "--quiet"]) == 2
+    assert main(["limit-surface", "--out", str(out), "--loads", "a", "--quiet"]) == 2

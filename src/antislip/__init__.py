@@ -14,7 +14,8 @@ plans in MuJoCo (``antislip.sim``).
 
 from .config import Config, config_to_dict, load_config
 from .cycle import MinCycle, min_slip_free_cycle
-from .errors import AntislipError, ConfigError, InfeasibleGait, UnreachablePose
+from .errors import AntislipError, ConfigError, InfeasibleGait, SoleSlides, UnreachablePose
+from .limit_surface import YawLimit, max_yaw_moment, rectangle_sole, yaw_limit
 from .limits import GaitLimits, gait_limits
 from .planner import CASES, GaitPlan, plan
 from .provenance import provenance
@@ -30,16 +31,21 @@ __all__ = [
     "GaitPlan",
     "MinCycle",
     "InfeasibleGait",
+    "SoleSlides",
     "UnreachablePose",
+    "YawLimit",
     "provenance",
     "config_to_dict",
     "gait_limits",
     "load_config",
+    "max_yaw_moment",
     "min_slip_free_cycle",
     "plan",
+    "rectangle_sole",
     "replan",
     "simulate",
     "SimResult",
+    "yaw_limit",
 ]
 
 __version__ = "0.1.0"

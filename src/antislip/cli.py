@@ -382,6 +382,51 @@ def cmd_pushes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _floats(key: str, value: str) -> list[float]:
+    try:
+        out = [float(v) for v in value.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(key, value, "must be a comma-separated list of numbers") from None
+    if not out:
+        raise ConfigError(key, value, "must name at least one number")
+    return out
+
+
+def cmd_limit_surface(args: argparse.Namespace) -> int:
+    from .sim.breakaway import breakaway_markdown, breakaway_study
+
+    cfg = _load(args)
+    sole = cfg.robot.sole
+    if sole.polygon is not None:
+        raise ConfigError("robot.sole.polygon", sole.polygon, "limit-surface measures a rectangle")
+    mu = cfg.ground.mu_static if args.mu is None else float(args.mu)
+    directions = [d.strip() for d in args.directions.split(",") if d.strip()]
+    from tqdm import tqdm
+
+    bar = tqdm(desc="breakaway", unit="case", leave=False, disable=args.quiet)
+
+    def tick(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        rows = breakaway_study(
+            _floats("--loads", args.loads),
+            mu,
+            _floats("--fractions", args.fractions),
+            directions,
+            sole_length_m=sole.length,
+            sole_width_m=sole.width,
+            out_dir=args.out,
+            progress=tick,
+        )
+    finally:
+        bar.close()
+    print(breakaway_markdown(rows), end="")
+    print(f"wrote {Path(args.out)}/limit_surface.json, .md and .png")
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .cases import cases_markdown, run_cases
 
@@ -578,6 +623,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_pushes)
+
+    p = sub.add_parser(
+        "limit-surface",
+        help="the sole's yaw breakaway under a tangential load, against the limit surface",
+    )
+    _add_config_args(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--loads", default="300,700", help="normal loads, N (default 300,700)")
+    p.add_argument("--mu", type=float, default=None, help="friction (default ground.mu_static)")
+    p.add_argument("--fractions", default="0,0.3,0.6", help="f_t / (mu N) (default 0,0.3,0.6)")
+    p.add_argument("--directions", default="x,y", help="f_t directions: x, y (default x,y)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_limit_surface)
 
     p = sub.add_parser("fastest", help="fastest slip-free gait of the configured robot")
     _add_config_args(p)

@@ -33,12 +33,19 @@ import numpy as np
 from ..errors import AntislipError, ConfigError
 from ..friction import mean_radius_rectangle
 from ..io import atomic_write, write_json
-from ..limit_surface import ellipse_yaw_moment, wrench_cone_yaw_bounds, yaw_limit
+from ..limit_surface import (
+    ellipse_accuracy,
+    ellipse_yaw_moment,
+    rectangle_sole,
+    wrench_cone_yaw_bounds,
+    yaw_limit,
+)
 from . import contact
 
 __all__ = [
     "BreakawayError",
     "FootScene",
+    "breakaway_markdown",
     "breakaway_study",
     "breakaway_yaw_torque",
     "build_foot",
@@ -50,7 +57,7 @@ SOLE_Z = -0.08  # m, sole plane below the foot body's origin (the ankle)
 SETTLE_S = 0.5  # s, settling before any load
 HOLD_S = 1.0  # s, a constant load is held this long in each trial
 YAW_SLIP_RAD = math.radians(1.0)  # rad, yaw that counts as breakaway
-BISECT_ITERS = 9  # bisection steps: bracket [0.8, 1.2] x guess -> 0.08 % resolution
+BISECT_ITERS = 14  # bisection steps: bracket [0.8, 1.2] x guess -> 0.0024 % resolution
 BRACKET = (0.8, 1.2)  # bisection bracket, x the predicted breakaway
 DIRECTIONS = {"x": (1.0, 0.0), "y": (0.0, 1.0)}  # tangential force directions (world = sole)
 
@@ -223,21 +230,32 @@ def breakaway_yaw_torque(
     return 0.5 * (lo + hi)
 
 
-def predicted_breakaway(scene: FootScene, f_t_n: Sequence[float]) -> dict[str, float]:
+def predicted_breakaway(
+    scene: FootScene, f_t_n: Sequence[float], *, continuous: bool = False
+) -> dict[str, float]:
     """The yaw torques (N m) the models predict for the scene's sole under ``f_t_n`` (N):
     ``exact`` (the limit surface on the pad points and loads), ``ellipse`` (Howe & Cutkosky,
-    tau_max0 the exact f_t = 0 value) and ``wrench_cone`` (Caron et al.'s tau_max of the pads'
-    rectangle, CoP at the centre)."""
+    tau_max0 the exact f_t = 0 value), ``ellipse_t_fcri`` (the same with tau_max0 = mu N rbar,
+    the paper's T_fcri) and ``wrench_cone`` (Caron et al.'s tau_max of the pads' rectangle, CoP at
+    the centre); with ``continuous``, also ``exact_continuous``: the limit surface of the
+    continuous uniformly loaded rectangle the pads span (41 x 41 quadrature)."""
     f = np.asarray(f_t_n, dtype=float)
     both = yaw_limit(scene.points_m, scene.loads_n, scene.mu, np.vstack([np.zeros(2), f]))
     tau0, exact = both.tau_max_nm
     mu_n = scene.mu * scene.normal_n
-    _, cone = wrench_cone_yaw_bounds(*scene.half_lengths_m, scene.mu, scene.normal_n, f[0], f[1])
-    return {
+    x, y = scene.half_lengths_m
+    _, cone = wrench_cone_yaw_bounds(x, y, scene.mu, scene.normal_n, f[0], f[1])
+    t_fcri = mu_n * mean_radius_rectangle(2 * x, 2 * y)
+    out = {
         "exact": float(exact),
         "ellipse": float(ellipse_yaw_moment(float(tau0), mu_n, f)),
+        "ellipse_t_fcri": float(ellipse_yaw_moment(t_fcri, mu_n, f)),
         "wrench_cone": float(cone),
     }
+    if continuous:
+        pts, loads = rectangle_sole(2 * x, 2 * y, scene.normal_n)
+        out["exact_continuous"] = float(yaw_limit(pts, loads, scene.mu, f).tau_max_nm[0])
+    return out
 
 
 def breakaway_study(
@@ -281,7 +299,7 @@ def breakaway_study(
         scene = scenes[load]
         unit = mu * scene.normal_n * rbar
         f_t = s * mu * scene.normal_n * np.asarray(DIRECTIONS.get(d, (1.0, 0.0)))
-        pred = predicted_breakaway(scene, f_t)
+        pred = predicted_breakaway(scene, f_t, continuous=True)
         measured = breakaway_yaw_torque(scene, f_t, pred["exact"])
         row: dict[str, Any] = {
             "load_n": float(load),
@@ -303,6 +321,26 @@ def breakaway_study(
     return rows
 
 
+def breakaway_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """The study's rows as a Markdown table (torques in mu N rbar, errors in %)."""
+    lines = [
+        "| N (N) | mu | f_t along | f_t / mu N | measured | exact (pads) | exact err % "
+        "| ellipse | ellipse err % | ellipse, mu N rbar | err % | wrench cone | cone err % "
+        "| exact, continuous sole |",
+        "|---:|---:|:---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['load_n']:g} | {r['mu']:g} | {r['direction']} | {r['f_t_over_mu_n']:g} "
+            f"| {r['measured']:.4f} | {r['exact']:.4f} | {r['error_exact_pct']:+.3f} "
+            f"| {r['ellipse']:.4f} | {r['error_ellipse_pct']:+.2f} "
+            f"| {r['ellipse_t_fcri']:.4f} | {r['error_ellipse_t_fcri_pct']:+.2f} "
+            f"| {r['wrench_cone']:.3f} | {r['error_wrench_cone_pct']:+.0f} "
+            f"| {r['exact_continuous']:.4f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def _write_study(
     out: Path,
     rows: list[dict[str, Any]],
@@ -311,16 +349,24 @@ def _write_study(
     width: float,
     scenes: dict[float, FootScene],
 ) -> None:
-    from ..limit_surface import ellipse_accuracy, rectangle_sole
     from ..provenance import provenance
 
     scene = next(iter(scenes.values()))
     pts_c, loads_c = rectangle_sole(length, width, scene.normal_n)
-    accuracy = {
-        "pads_5x5": ellipse_accuracy(scene.points_m, scene.loads_n, mu),
-        "continuous_sole_41x41": ellipse_accuracy(pts_c, loads_c, mu),
-        "fractions": "0.05..0.95 of mu N, 36 directions",
+    accuracy: dict[str, Any] = {
+        "what": "(ellipse - exact) / exact of max |tau| over 36 directions of f_t and "
+        "f_t / mu N in 0.05 steps up to the cap; tau_max0 the exact f_t = 0 value",
     }
+    for name, sole in (
+        ("pads_5x5", (scene.points_m, scene.loads_n)),
+        ("continuous_sole_41x41", (pts_c, loads_c)),
+    ):
+        accuracy[name] = {
+            f"up_to_{cap:g}": ellipse_accuracy(
+                *sole, mu, fractions=tuple(np.arange(0.05, cap + 1e-9, 0.05))
+            )
+            for cap in (0.3, 0.6, 0.9)
+        }
     write_json(
         out / "limit_surface.json",
         {
@@ -333,6 +379,7 @@ def _write_study(
             "provenance": provenance(),
         },
     )
+    atomic_write(out / "limit_surface.md", lambda p: p.write_text(breakaway_markdown(rows)))
     _figure(out / "limit_surface.png", rows, scene, length, width)
 
 
@@ -341,8 +388,6 @@ def _figure(path: Path, rows, scene: FootScene, length: float, width: float) -> 
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ..limit_surface import rectangle_sole
 
     rbar = mean_radius_rectangle(length, width)
     mu_n = scene.mu * scene.normal_n
