@@ -25,6 +25,6 @@ def test_every_command_the_readme_shows_exists():
     from antislip.cli import build_parser
 
     text = (Path(__file__).parents[1] / "README.md").read_text()
-    used = set(re.findall(r"`antislip (\w+)", text))
+    used = set(re.findall(r"`antislip ([\w-]+)", text))
     sub = build_parser()._subparsers._group_actions[0].choices  # noqa: SLF001
     assert used and used <= set(sub), used - set(sub)

@@ -89,6 +89,8 @@ antislip cases --config examples/romeo.yaml --set gait.steps=2 --set gait.cycle=
 # gait (on the slip limit) and at a 0.8 s cycle (yaw reserve)
 antislip pushes --out "$R/pushes" --quiet
 antislip pushes --config docs/results/pushes_cycle08.yaml --out "$R/pushes_cycle08" --quiet
+# the coupled friction limit: the pad sole's yaw breakaway under a tangential load
+antislip limit-surface --out "$R/limit_surface" --quiet
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"
