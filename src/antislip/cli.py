@@ -401,6 +401,9 @@ def cmd_limit_surface(args: argparse.Namespace) -> int:
         raise ConfigError("robot.sole.polygon", sole.polygon, "limit-surface measures a rectangle")
     mu = cfg.ground.mu_static if args.mu is None else float(args.mu)
     directions = [d.strip() for d in args.directions.split(",") if d.strip()]
+    cop = None if args.cop is None else _floats("--cop", args.cop)
+    if cop is not None and len(cop) != 2:
+        raise ConfigError("--cop", args.cop, "must be X,Y (m, sole frame)")
     from tqdm import tqdm
 
     bar = tqdm(desc="breakaway", unit="case", leave=False, disable=args.quiet)
@@ -417,6 +420,7 @@ def cmd_limit_surface(args: argparse.Namespace) -> int:
             directions,
             sole_length_m=sole.length,
             sole_width_m=sole.width,
+            cop_m=cop,
             out_dir=args.out,
             progress=tick,
         )
@@ -634,6 +638,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mu", type=float, default=None, help="friction (default ground.mu_static)")
     p.add_argument("--fractions", default="0,0.3,0.6", help="f_t / (mu N) (default 0,0.3,0.6)")
     p.add_argument("--directions", default="x,y", help="f_t directions: x, y (default x,y)")
+    p.add_argument(
+        "--cop",
+        default=None,
+        metavar="X,Y",
+        help="centre of pressure, m, sole frame (default the centre: uniform pressure)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_limit_surface)
 

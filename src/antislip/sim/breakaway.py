@@ -36,6 +36,7 @@ from ..io import atomic_write, write_json
 from ..limit_surface import (
     ellipse_accuracy,
     ellipse_yaw_moment,
+    pressure_loads,
     rectangle_sole,
     wrench_cone_yaw_bounds,
     yaw_limit,
@@ -173,22 +174,30 @@ def slips(
     tau_z_nm: float,
     f_t_n: Sequence[float] = (0.0, 0.0),
     *,
+    cop_m: Sequence[float] = (0.0, 0.0),
     hold_s: float = HOLD_S,
     yaw_slip_rad: float = YAW_SLIP_RAD,
 ) -> bool:
     """Whether the foot yaws by more than ``yaw_slip_rad`` within ``hold_s`` under a constant
     yaw torque ``tau_z_nm`` (N m) and tangential force ``f_t_n`` (world (f_x, f_y), N) applied at
-    the sole plane under the mass centre (module docstring), from the settled state."""
+    the sole plane under the mass centre (module docstring), from the settled state.
+
+    ``cop_m`` (sole frame, m) adds the tilting couple (-N c_y, N c_x, 0) that moves the pads'
+    centre of pressure there (N the foot's weight): the pads, springs of stiffness w_i under a
+    rigid foot, then carry :func:`antislip.limit_surface.pressure_loads`' ``linear`` pressure."""
     m, bid = scene.model, scene.foot_id
     d = mujoco.MjData(m)
     mujoco.mj_copyData(d, m, scene.data)
     yaw0 = _yaw(d, bid)
     force = np.array([float(f_t_n[0]), float(f_t_n[1]), 0.0])
+    couple = np.array(
+        [-scene.normal_n * float(cop_m[1]), scene.normal_n * float(cop_m[0]), float(tau_z_nm)]
+    )
     for _ in range(int(round(hold_s / m.opt.timestep))):
         com = d.xipos[bid]
         arm = np.array([0.0, 0.0, -com[2]])  # from the mass centre down to the floor
         d.xfrc_applied[bid, :3] = force
-        d.xfrc_applied[bid, 3:] = np.cross(arm, force) + np.array([0.0, 0.0, tau_z_nm])
+        d.xfrc_applied[bid, 3:] = np.cross(arm, force) + couple
         mujoco.mj_step(m, d)
         if abs(_yaw(d, bid) - yaw0) > yaw_slip_rad:
             return True
@@ -203,27 +212,32 @@ def breakaway_yaw_torque(
     bracket: tuple[float, float] = BRACKET,
     iters: int = BISECT_ITERS,
     hold_s: float = HOLD_S,
+    cop_m: Sequence[float] = (0.0, 0.0),
 ) -> float:
     """The smallest constant yaw torque (N m) that breaks the foot away under ``f_t_n`` (N),
     bisected in ``bracket`` x ``guess_nm`` (widened by 0.8x / 1.25x, up to 5 times, if the
     foot slips at the low end or holds at the high end); the bracket's midpoint after ``iters``
-    halvings."""
+    halvings. ``cop_m``: see :func:`slips`."""
     lo, hi = bracket[0] * guess_nm, bracket[1] * guess_nm
+
+    def turns(tau_nm: float) -> bool:
+        return slips(scene, tau_nm, f_t_n, cop_m=cop_m, hold_s=hold_s)
+
     for _ in range(5):
-        if not slips(scene, lo, f_t_n, hold_s=hold_s):
+        if not turns(lo):
             break
         lo, hi = 0.8 * lo, lo
     else:
         raise BreakawayError("slips at the lowest trial torque", lo)
     for _ in range(5):
-        if slips(scene, hi, f_t_n, hold_s=hold_s):
+        if turns(hi):
             break
         lo, hi = hi, 1.25 * hi
     else:
         raise BreakawayError("holds at the highest trial torque", hi)
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
-        if slips(scene, mid, f_t_n, hold_s=hold_s):
+        if turns(mid):
             hi = mid
         else:
             lo = mid
@@ -231,20 +245,32 @@ def breakaway_yaw_torque(
 
 
 def predicted_breakaway(
-    scene: FootScene, f_t_n: Sequence[float], *, continuous: bool = False
+    scene: FootScene,
+    f_t_n: Sequence[float],
+    *,
+    cop_m: Sequence[float] | None = None,
+    continuous: bool = False,
 ) -> dict[str, float]:
     """The yaw torques (N m) the models predict for the scene's sole under ``f_t_n`` (N):
     ``exact`` (the limit surface on the pad points and loads), ``ellipse`` (Howe & Cutkosky,
     tau_max0 the exact f_t = 0 value), ``ellipse_t_fcri`` (the same with tau_max0 = mu N rbar,
     the paper's T_fcri) and ``wrench_cone`` (Caron et al.'s tau_max of the pads' rectangle, CoP at
     the centre); with ``continuous``, also ``exact_continuous``: the limit surface of the
-    continuous uniformly loaded rectangle the pads span (41 x 41 quadrature)."""
+    continuous rectangle the pads span (41 x 41 quadrature). With ``cop_m`` (sole frame, m) the
+    loads are the ``linear`` pressure with that CoP (:func:`slips`), on the pads and on the
+    continuous sole, and the wrench cone's moments are tau_x = N c_y, tau_y = -N c_x."""
     f = np.asarray(f_t_n, dtype=float)
-    both = yaw_limit(scene.points_m, scene.loads_n, scene.mu, np.vstack([np.zeros(2), f]))
+    loads = scene.loads_n
+    if cop_m is not None:
+        weights = scene.loads_n / scene.normal_n
+        loads = pressure_loads(scene.points_m, weights, scene.normal_n, "linear", cop_m)
+    both = yaw_limit(scene.points_m, loads, scene.mu, np.vstack([np.zeros(2), f]))
     tau0, exact = both.tau_max_nm
     mu_n = scene.mu * scene.normal_n
     x, y = scene.half_lengths_m
-    _, cone = wrench_cone_yaw_bounds(x, y, scene.mu, scene.normal_n, f[0], f[1])
+    cx, cy = (0.0, 0.0) if cop_m is None else (float(cop_m[0]), float(cop_m[1]))
+    n = scene.normal_n
+    _, cone = wrench_cone_yaw_bounds(x, y, scene.mu, n, f[0], f[1], n * cy, -n * cx)
     t_fcri = mu_n * mean_radius_rectangle(2 * x, 2 * y)
     out = {
         "exact": float(exact),
@@ -253,8 +279,9 @@ def predicted_breakaway(
         "wrench_cone": float(cone),
     }
     if continuous:
-        pts, loads = rectangle_sole(2 * x, 2 * y, scene.normal_n)
-        out["exact_continuous"] = float(yaw_limit(pts, loads, scene.mu, f).tau_max_nm[0])
+        pressure = "uniform" if cop_m is None else "linear"
+        pts, loads_c = rectangle_sole(2 * x, 2 * y, n, pressure=pressure, cop_m=cop_m)
+        out["exact_continuous"] = float(yaw_limit(pts, loads_c, scene.mu, f).tau_max_nm[0])
     return out
 
 
@@ -266,6 +293,7 @@ def breakaway_study(
     *,
     sole_length_m: float = 0.25,
     sole_width_m: float = 0.15,
+    cop_m: Sequence[float] | None = None,
     out_dir: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[dict[str, Any]]:
@@ -273,7 +301,9 @@ def breakaway_study(
     f_t / (mu N) (f_t = 0 once per load, direction ``"-"``).
 
     Torques are given in units of mu N rbar (rbar of the continuous rectangle, Eq. 12) and the
-    errors as (prediction - measured) / measured, %. With ``out_dir``, writes
+    errors as (prediction - measured) / measured, %. ``cop_m`` (sole frame, m) moves the
+    pads' centre of pressure off the centre (:func:`slips`; default centred, uniform
+    pressure). With ``out_dir``, writes
     ``limit_surface.json`` (rows, the exact surface's ellipse accuracy and the provenance) and
     ``limit_surface.png`` there.
     """
@@ -299,14 +329,16 @@ def breakaway_study(
         scene = scenes[load]
         unit = mu * scene.normal_n * rbar
         f_t = s * mu * scene.normal_n * np.asarray(DIRECTIONS.get(d, (1.0, 0.0)))
-        pred = predicted_breakaway(scene, f_t, continuous=True)
-        measured = breakaway_yaw_torque(scene, f_t, pred["exact"])
+        pred = predicted_breakaway(scene, f_t, cop_m=cop_m, continuous=True)
+        cop = (0.0, 0.0) if cop_m is None else cop_m
+        measured = breakaway_yaw_torque(scene, f_t, pred["exact"], cop_m=cop)
         row: dict[str, Any] = {
             "load_n": float(load),
             "normal_n": scene.normal_n,
             "mu": float(mu),
             "direction": d,
             "f_t_over_mu_n": float(s),
+            "cop_m": [float(v) for v in cop],
             "measured": measured / unit,
         }
         for k, v in pred.items():
@@ -317,7 +349,7 @@ def breakaway_study(
         if progress is not None:
             progress(i + 1, len(jobs))
     if out_dir is not None:
-        _write_study(Path(out_dir), rows, mu, sole_length_m, sole_width_m, scenes)
+        _write_study(Path(out_dir), rows, mu, sole_length_m, sole_width_m, scenes, cop_m)
     return rows
 
 
@@ -341,6 +373,17 @@ def breakaway_markdown(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _soles(
+    scene: FootScene, length: float, width: float, cop_m: Sequence[float] | None
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """(points, loads) of the pads and of the continuous sole, uniform or with the CoP."""
+    if cop_m is None:
+        return (scene.points_m, scene.loads_n), rectangle_sole(length, width, scene.normal_n)
+    weights = scene.loads_n / scene.normal_n
+    pads = scene.points_m, pressure_loads(scene.points_m, weights, scene.normal_n, "linear", cop_m)
+    return pads, rectangle_sole(length, width, scene.normal_n, pressure="linear", cop_m=cop_m)
+
+
 def _write_study(
     out: Path,
     rows: list[dict[str, Any]],
@@ -348,19 +391,17 @@ def _write_study(
     length: float,
     width: float,
     scenes: dict[float, FootScene],
+    cop_m: Sequence[float] | None,
 ) -> None:
     from ..provenance import provenance
 
     scene = next(iter(scenes.values()))
-    pts_c, loads_c = rectangle_sole(length, width, scene.normal_n)
+    pads, cont = _soles(scene, length, width, cop_m)
     accuracy: dict[str, Any] = {
         "what": "(ellipse - exact) / exact of max |tau| over 36 directions of f_t and "
         "f_t / mu N in 0.05 steps up to the cap; tau_max0 the exact f_t = 0 value",
     }
-    for name, sole in (
-        ("pads_5x5", (scene.points_m, scene.loads_n)),
-        ("continuous_sole_41x41", (pts_c, loads_c)),
-    ):
+    for name, sole in (("pads_5x5", pads), ("continuous_sole_41x41", cont)):
         accuracy[name] = {
             f"up_to_{cap:g}": ellipse_accuracy(
                 *sole, mu, fractions=tuple(np.arange(0.05, cap + 1e-9, 0.05))
@@ -373,6 +414,8 @@ def _write_study(
             "sole_m": [length, width],
             "pads": [int(len(scene.points_m)), "5 x 5 Simpson"],
             "rbar_m": mean_radius_rectangle(length, width),
+            "cop_m": [0.0, 0.0] if cop_m is None else [float(v) for v in cop_m],
+            "pressure": "uniform" if cop_m is None else "linear",
             "units": "torques in mu N rbar; errors (prediction - measured) / measured, %",
             "rows": rows,
             "ellipse_accuracy": accuracy,
@@ -380,29 +423,39 @@ def _write_study(
         },
     )
     atomic_write(out / "limit_surface.md", lambda p: p.write_text(breakaway_markdown(rows)))
-    _figure(out / "limit_surface.png", rows, scene, length, width)
+    _figure(out / "limit_surface.png", rows, scene, length, width, cop_m)
 
 
-def _figure(path: Path, rows, scene: FootScene, length: float, width: float) -> None:
+def _figure(
+    path: Path,
+    rows,
+    scene: FootScene,
+    length: float,
+    width: float,
+    cop_m: Sequence[float] | None,
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     rbar = mean_radius_rectangle(length, width)
-    mu_n = scene.mu * scene.normal_n
+    n = scene.normal_n
+    mu_n = scene.mu * n
+    cx, cy = (0.0, 0.0) if cop_m is None else (float(cop_m[0]), float(cop_m[1]))
     s = np.linspace(0.0, 1.0, 201)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
-    pts_c, loads_c = rectangle_sole(length, width, scene.normal_n)
+    pads, cont = _soles(scene, length, width, cop_m)
     for ax, d in zip(axes, ("x", "y")):
         f = mu_n * s[:, None] * np.asarray(DIRECTIONS[d])[None, :]
-        exact = yaw_limit(scene.points_m, scene.loads_n, scene.mu, f).tau_max_nm
-        cont = yaw_limit(pts_c, loads_c, scene.mu, f).tau_max_nm
+        exact = yaw_limit(*pads, scene.mu, f).tau_max_nm
+        continuous = yaw_limit(*cont, scene.mu, f).tau_max_nm
         ell = ellipse_yaw_moment(float(exact[0]), mu_n, f)
-        _, cone = wrench_cone_yaw_bounds(*scene.half_lengths_m, scene.mu, scene.normal_n, *f.T)
+        x, y = scene.half_lengths_m
+        _, cone = wrench_cone_yaw_bounds(x, y, scene.mu, n, *f.T, n * cy, -n * cx)
         unit = mu_n * rbar
         ax.plot(s, exact / unit, "k-", label="exact, 5 x 5 pad points")
-        ax.plot(s, cont / unit, "k:", label="exact, continuous sole")
+        ax.plot(s, continuous / unit, "k:", label="exact, continuous sole")
         ax.plot(s, np.asarray(ell) / unit, "b--", label="ellipse (Howe & Cutkosky)")
         ax.plot(s, cone / unit, "r-.", label="wrench cone (Caron et al.)")
         for load, marker in zip(sorted({r["load_n"] for r in rows}), ("o", "s", "^", "v")):
@@ -421,7 +474,8 @@ def _figure(path: Path, rows, scene: FootScene, length: float, width: float) -> 
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("largest yaw moment / (mu N rbar)")
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"Limit surface of a {length:g} x {width:g} m sole, mu = {scene.mu:g}")
+    where = "" if cop_m is None else f", CoP at ({cx:g}, {cy:g}) m"
+    fig.suptitle(f"Limit surface of a {length:g} x {width:g} m sole, mu = {scene.mu:g}{where}")
     fig.tight_layout()
     atomic_write(path, lambda p: fig.savefig(p, dpi=110, format="png"))
     plt.close(fig)
