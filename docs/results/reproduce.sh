@@ -91,6 +91,7 @@ antislip pushes --out "$R/pushes" --quiet
 antislip pushes --config docs/results/pushes_cycle08.yaml --out "$R/pushes_cycle08" --quiet
 # the coupled friction limit: the pad sole's yaw breakaway under a tangential load
 antislip limit-surface --out "$R/limit_surface" --quiet
+antislip limit-surface --cop 0.06,0 --out "$R/limit_surface_cop" --quiet
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"
