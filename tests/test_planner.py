@@ -226,6 +226,7 @@ def test_a_1000_stride_walk_plans_within_the_cap():
     assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)
 
 
+
 # The fast plan against today's plans. Two references: the plain fixed-point loop, still in
 # the planner behind ``planner._FAST`` (always runs), and the planner as it was before the fast
 # path (commit REFERENCE_COMMIT, checked out with ``git worktree`` and run in a subprocess;

@@ -118,7 +118,9 @@ def test_late_foot_keeps_descending_until_it_touches(short_plan):
     ref = joint_reference(
         p, build_model(cfg), feedforward_mode="none", compensate_pads=False, kp=4e4, kv=800
     )
-    st = Stabilizer(p, ref, _StubEstimator(p, contact), cfg, p.t.size, covered_polygon(0.25, 0.15))
+    st = Stabilizer(
+        p, ref, _StubEstimator(p, contact), cfg, p.t.size, covered_polygon(0.25, 0.15)
+    )
     for k in range(td + 200):
         st.command(k, None)
     dz = st.log()["foot_dz"][:, 1]

@@ -86,9 +86,9 @@ def _rule(rule: str, **kw: Any) -> Any:
 class MassConfig:
     """Segment masses of Table 1, kg. The pendulum mass is ``trunk + 2*thigh``."""
 
-    trunk: float = _rule("positive", default=30.0, lo=0.1, hi=1000, unit="kg")
-    thigh: float = _rule("positive", default=10.0, lo=0.01, hi=500, unit="kg")
-    shank_foot: float = _rule("positive", default=10.0, lo=0.01, hi=500, unit="kg")
+    trunk: float = _rule("positive", default=30.0, lo=0.1, hi=1000, unit='kg')
+    thigh: float = _rule("positive", default=10.0, lo=0.01, hi=500, unit='kg')
+    shank_foot: float = _rule("positive", default=10.0, lo=0.01, hi=500, unit='kg')
 
 
 @dataclass(frozen=True)
@@ -99,10 +99,10 @@ class SoleConfig:
     vertices in the foot frame (x forward), counter-clockwise, m.
     """
 
-    length: float = _rule("positive", default=0.25, lo=0.02, hi=1.0, unit="m")
-    width: float = _rule("positive", default=0.15, lo=0.02, hi=1.0, unit="m")
+    length: float = _rule("positive", default=0.25, lo=0.02, hi=1.0, unit='m')
+    width: float = _rule("positive", default=0.15, lo=0.02, hi=1.0, unit='m')
     polygon: tuple[tuple[float, float], ...] | None = _rule(
-        "polygon", default=None, hi=1.0, unit="m"
+        "polygon", default=None, hi=1.0, unit='m'
     )
 
 
@@ -111,11 +111,11 @@ class GeometryConfig:
     """Leg geometry, m. The hip joints sit ``hip_width`` apart at ``hip_height`` above the floor
     in the walking posture (knees bent, ankles under the hips)."""
 
-    thigh_length: float = _rule("positive", default=0.38, lo=0.05, hi=2.0, unit="m")
-    shank_length: float = _rule("positive", default=0.38, lo=0.05, hi=2.0, unit="m")
-    ankle_height: float = _rule("positive", default=0.08, lo=0.005, hi=0.5, unit="m")
-    hip_width: float = _rule("positive", default=0.172, lo=0.02, hi=1.0, unit="m")
-    hip_height: float = _rule("positive", default=0.72, lo=0.1, hi=4.0, unit="m")
+    thigh_length: float = _rule("positive", default=0.38, lo=0.05, hi=2.0, unit='m')
+    shank_length: float = _rule("positive", default=0.38, lo=0.05, hi=2.0, unit='m')
+    ankle_height: float = _rule("positive", default=0.08, lo=0.005, hi=0.5, unit='m')
+    hip_width: float = _rule("positive", default=0.172, lo=0.02, hi=1.0, unit='m')
+    hip_height: float = _rule("positive", default=0.72, lo=0.1, hi=4.0, unit='m')
 
 
 @dataclass(frozen=True)
@@ -140,19 +140,19 @@ class SegmentsConfig:
     thigh_com_fraction: float | None = _rule("fraction01", default=None)
     shank_com_fraction: float | None = _rule("fraction01", default=None)
     foot_mass_fraction: float | None = _rule("fraction_open", default=None, lo=0.01, hi=0.99)
-    foot_com: tuple[float, float, float] | None = _rule("vec3", default=None, hi=1.0, unit="m")
-    trunk_com: tuple[float, float, float] | None = _rule("vec3", default=None, hi=2.0, unit="m")
+    foot_com: tuple[float, float, float] | None = _rule("vec3", default=None, hi=1.0, unit='m')
+    trunk_com: tuple[float, float, float] | None = _rule("vec3", default=None, hi=2.0, unit='m')
     trunk_inertia: tuple[float, float, float] | None = _rule(
-        "inertia", default=None, hi=1000.0, unit="kg*m^2"
+        "inertia", default=None, hi=1000.0, unit='kg*m^2'
     )
     thigh_inertia: tuple[float, float, float] | None = _rule(
-        "inertia", default=None, hi=1000.0, unit="kg*m^2"
+        "inertia", default=None, hi=1000.0, unit='kg*m^2'
     )
     shank_inertia: tuple[float, float, float] | None = _rule(
-        "inertia", default=None, hi=1000.0, unit="kg*m^2"
+        "inertia", default=None, hi=1000.0, unit='kg*m^2'
     )
     foot_inertia: tuple[float, float, float] | None = _rule(
-        "inertia", default=None, hi=1000.0, unit="kg*m^2"
+        "inertia", default=None, hi=1000.0, unit='kg*m^2'
     )
 
 
@@ -187,12 +187,12 @@ class TorqueLimits:
     paper's premise: powerful, heavy legs).
     """
 
-    hip_yaw: float = _rule("positive", default=60.0, lo=0.1, hi=10000.0, unit="N*m")
-    hip_roll: float = _rule("positive", default=150.0, lo=0.1, hi=10000.0, unit="N*m")
-    hip_pitch: float = _rule("positive", default=500.0, lo=0.1, hi=10000.0, unit="N*m")
-    knee: float = _rule("positive", default=330.0, lo=0.1, hi=10000.0, unit="N*m")
-    ankle_pitch: float = _rule("positive", default=390.0, lo=0.1, hi=10000.0, unit="N*m")
-    ankle_roll: float = _rule("positive", default=50.0, lo=0.1, hi=10000.0, unit="N*m")
+    hip_yaw: float = _rule("positive", default=60.0, lo=0.1, hi=10000.0, unit='N*m')
+    hip_roll: float = _rule("positive", default=150.0, lo=0.1, hi=10000.0, unit='N*m')
+    hip_pitch: float = _rule("positive", default=500.0, lo=0.1, hi=10000.0, unit='N*m')
+    knee: float = _rule("positive", default=330.0, lo=0.1, hi=10000.0, unit='N*m')
+    ankle_pitch: float = _rule("positive", default=390.0, lo=0.1, hi=10000.0, unit='N*m')
+    ankle_roll: float = _rule("positive", default=50.0, lo=0.1, hi=10000.0, unit='N*m')
 
 
 @dataclass(frozen=True)
@@ -201,12 +201,12 @@ class VelocityLimits:
     brake. 8 rad/s (76 rpm at the joint) is a typical harmonic-drive joint's rated speed; the
     default plans need at most 6.5 rad/s."""
 
-    hip_yaw: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit="rad/s")
-    hip_roll: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit="rad/s")
-    hip_pitch: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit="rad/s")
-    knee: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit="rad/s")
-    ankle_pitch: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit="rad/s")
-    ankle_roll: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit="rad/s")
+    hip_yaw: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
+    hip_roll: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
+    hip_pitch: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
+    knee: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
+    ankle_pitch: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
+    ankle_roll: float = _rule("positive", default=8.0, lo=0.1, hi=100.0, unit='rad/s')
 
 
 @dataclass(frozen=True)
@@ -214,12 +214,12 @@ class PositionLimits:
     """Joint range ``[lower, upper]`` of each leg joint, rad (both legs alike; ranges of roll
     and yaw are symmetric, so mirroring the legs keeps them). Positive knee flexes the knee."""
 
-    hip_yaw: tuple[float, float] = _rule("range", default=(-0.5, 0.5), hi=6.3, unit="rad")
-    hip_roll: tuple[float, float] = _rule("range", default=(-0.5, 0.5), hi=6.3, unit="rad")
-    hip_pitch: tuple[float, float] = _rule("range", default=(-2.0, 0.8), hi=6.3, unit="rad")
-    knee: tuple[float, float] = _rule("range", default=(0.0, 2.4), hi=6.3, unit="rad")
-    ankle_pitch: tuple[float, float] = _rule("range", default=(-1.2, 0.8), hi=6.3, unit="rad")
-    ankle_roll: tuple[float, float] = _rule("range", default=(-0.5, 0.5), hi=6.3, unit="rad")
+    hip_yaw: tuple[float, float] = _rule("range", default=(-0.5, 0.5), hi=6.3, unit='rad')
+    hip_roll: tuple[float, float] = _rule("range", default=(-0.5, 0.5), hi=6.3, unit='rad')
+    hip_pitch: tuple[float, float] = _rule("range", default=(-2.0, 0.8), hi=6.3, unit='rad')
+    knee: tuple[float, float] = _rule("range", default=(0.0, 2.4), hi=6.3, unit='rad')
+    ankle_pitch: tuple[float, float] = _rule("range", default=(-1.2, 0.8), hi=6.3, unit='rad')
+    ankle_roll: tuple[float, float] = _rule("range", default=(-0.5, 0.5), hi=6.3, unit='rad')
 
 
 @dataclass(frozen=True)
@@ -271,7 +271,7 @@ class RobotConfig:
     posture: tuple[tuple[str, float], ...] = _rule("joint_angles", default=(), hi=6.3, unit="rad")
     stance_reach_fraction: float = _rule("fraction_open", default=0.84, lo=0.5, hi=0.99)
     mass: MassConfig = field(default_factory=MassConfig)
-    com_height: float = _rule("positive", default=0.7, lo=0.1, hi=4.0, unit="m")
+    com_height: float = _rule("positive", default=0.7, lo=0.1, hi=4.0, unit='m')
     sole: SoleConfig = field(default_factory=SoleConfig)
     mass_distribution: Literal["lumped", "distributed"] = _rule(
         "choice", default="lumped", choices=("lumped", "distributed")
@@ -315,19 +315,19 @@ class GaitConfig:
     (Cases 3-4) with ``min`` uses that same cycle, so the cases compare at one speed.
     """
 
-    step_length: float = _rule("positive", default=0.44, lo=0.001, hi=2.0, unit="m")
-    step_width: float = _rule("positive", default=0.172, lo=0.02, hi=1.0, unit="m")
+    step_length: float = _rule("positive", default=0.44, lo=0.001, hi=2.0, unit='m')
+    step_width: float = _rule("positive", default=0.172, lo=0.02, hi=1.0, unit='m')
     steps: int = _rule("positive_int", default=6, hi=STEPS_MAX)
-    cycle: float | Literal["min"] = _rule("cycle", default="min", hi=10.0, unit="s")
+    cycle: float | Literal["min"] = _rule("cycle", default="min", hi=10.0, unit='s')
     double_support_ratio: float = _rule("fraction_open", default=0.1)
-    step_height: float = _rule("nonneg", default=0.05, hi=0.5, unit="m")
+    step_height: float = _rule("nonneg", default=0.05, hi=0.5, unit='m')
     swing_x: Literal["friction", "quartic"] = _rule(
         "choice", default="friction", choices=("friction", "quartic")
     )
     zmp_compensation: bool = _rule("bool", default=True)
     closing_step: bool = _rule("bool", default=True)
-    landing_time: float = _rule("nonneg", default=0.04, hi=1.0, unit="s")
-    landing_clearance: float = _rule("nonneg", default=0.003, hi=0.1, unit="m")
+    landing_time: float = _rule("nonneg", default=0.04, hi=1.0, unit='s')
+    landing_clearance: float = _rule("nonneg", default=0.003, hi=0.1, unit='m')
 
 
 @dataclass(frozen=True)
@@ -361,22 +361,22 @@ class PlannerConfig:
             planned against T_fcri minus this margin, so the final plan keeps the limit exactly.
     """
 
-    dt: float = _rule("positive", default=0.001, lo=0.0001, hi=0.01, unit="s")
-    preview_horizon: float = _rule("positive", default=1.6, lo=0.1, hi=5.0, unit="s")
+    dt: float = _rule("positive", default=0.001, lo=0.0001, hi=0.01, unit='s')
+    preview_horizon: float = _rule("positive", default=1.6, lo=0.1, hi=5.0, unit='s')
     q_e: float = _rule("positive", default=1.0, lo=1e-12, hi=1000000000000.0)
     r: float = _rule("positive", default=1e-10, lo=1e-20, hi=1000000000000.0)
-    t_stand: float = _rule("positive", default=1.8, hi=60.0, unit="s")
-    t_start_shift: float = _rule("positive", default=0.6, lo=0.05, hi=10.0, unit="s")
-    t_final_ds: float = _rule("positive", default=1.0, lo=0.05, hi=10.0, unit="s")
-    t_end_stand: float = _rule("nonneg", default=1.0, hi=60.0, unit="s")
-    gravity: float = _rule("positive", default=GRAVITY, lo=0.1, hi=100.0, unit="m/s^2")
+    t_stand: float = _rule("positive", default=1.8, hi=60.0, unit='s')
+    t_start_shift: float = _rule("positive", default=0.6, lo=0.05, hi=10.0, unit='s')
+    t_final_ds: float = _rule("positive", default=1.0, lo=0.05, hi=10.0, unit='s')
+    t_end_stand: float = _rule("nonneg", default=1.0, hi=60.0, unit='s')
+    gravity: float = _rule("positive", default=GRAVITY, lo=0.1, hi=100.0, unit='m/s^2')
     model: Literal["three_mass", "multibody"] = _rule(
         "choice", default="three_mass", choices=("three_mass", "multibody")
     )
-    mb_tol: float = _rule("positive", default=0.002, lo=1e-06, hi=0.1, unit="m")
+    mb_tol: float = _rule("positive", default=0.002, lo=1e-06, hi=0.1, unit='m')
     mb_iterations: int = _rule("positive_int", default=12, hi=100)
     mpend_iterations: int = _rule("positive_int", default=30, hi=1000)
-    mpend_tol: float = _rule("positive", default=1e-3, lo=1e-09, hi=10.0, unit="N*m")
+    mpend_tol: float = _rule("positive", default=1e-3, lo=1e-09, hi=10.0, unit='N*m')
 
 
 @dataclass(frozen=True)
@@ -385,11 +385,11 @@ class PushConfig:
     (s of simulated time from the start: the world's clock, not the plan's, which the
     stabilizer may hold at a lift-off) for ``duration`` (s). Off while ``duration`` is 0."""
 
-    time: float = _rule("nonneg", default=0.0, hi=3600.0, unit="s")
+    time: float = _rule("nonneg", default=0.0, hi=3600.0, unit='s')
     force: tuple[float, float, float] = _rule(
-        "vec3", default=(0.0, 0.0, 0.0), hi=100000.0, unit="N"
+        "vec3", default=(0.0, 0.0, 0.0), hi=100000.0, unit='N'
     )
-    duration: float = _rule("nonneg", default=0.0, hi=10.0, unit="s")
+    duration: float = _rule("nonneg", default=0.0, hi=10.0, unit='s')
 
 
 @dataclass(frozen=True)
@@ -397,7 +397,7 @@ class FloorChangeConfig:
     """The floor's friction becomes ``mu_static`` at ``time`` (s of simulated time, as
     :class:`PushConfig`). Off while ``time`` is null."""
 
-    time: float | None = _rule("nonneg", default=None, hi=3600.0, unit="s")
+    time: float | None = _rule("nonneg", default=None, hi=3600.0, unit='s')
     mu_static: float | None = _rule("positive", default=None, lo=0.01, hi=5.0)
 
 
@@ -421,11 +421,11 @@ class NoiseConfig:
     """
 
     seed: int = _rule("nonneg_int", default=0, hi=4294967295)
-    imu_rad: float = _rule("nonneg", default=0.0, hi=1.0, unit="rad")
-    gyro_rad_s: float = _rule("nonneg", default=0.0, hi=10.0, unit="rad/s")
-    force_n: float = _rule("nonneg", default=0.0, hi=1000.0, unit="N")
-    torque_nm: float = _rule("nonneg", default=0.0, hi=100.0, unit="N*m")
-    encoder_rad: float = _rule("nonneg", default=0.0, hi=1.0, unit="rad")
+    imu_rad: float = _rule("nonneg", default=0.0, hi=1.0, unit='rad')
+    gyro_rad_s: float = _rule("nonneg", default=0.0, hi=10.0, unit='rad/s')
+    force_n: float = _rule("nonneg", default=0.0, hi=1000.0, unit='N')
+    torque_nm: float = _rule("nonneg", default=0.0, hi=100.0, unit='N*m')
+    encoder_rad: float = _rule("nonneg", default=0.0, hi=1.0, unit='rad')
 
 
 @dataclass(frozen=True)
@@ -458,22 +458,22 @@ class StabilizerConfig:
             step takes the rest of the DCM error (-).
     """
 
-    dcm_gain: float = _rule("nonneg", default=2.0, hi=100.0, unit="1/s")
-    zmp_margin: float = _rule("nonneg", default=0.02, hi=0.2, unit="m")
+    dcm_gain: float = _rule("nonneg", default=2.0, hi=100.0, unit='1/s')
+    zmp_margin: float = _rule("nonneg", default=0.02, hi=0.2, unit='m')
     cop_admittance: tuple[float, float] = _rule(
-        "pair_nonneg", default=(0.001, 0.001), hi=1.0, unit="rad/(N*m*s)"
+        "pair_nonneg", default=(0.001, 0.001), hi=1.0, unit='rad/(N*m*s)'
     )
-    foot_leak_time: float = _rule("positive", default=0.5, hi=100.0, unit="s")
-    force_admittance: float = _rule("nonneg", default=2e-4, hi=0.1, unit="m/(N*s)")
-    height_leak_time: float = _rule("positive", default=0.5, hi=100.0, unit="s")
-    com_admittance: float = _rule("nonneg", default=5.0, hi=1000.0, unit="1/s^2")
-    com_offset_max: float = _rule("positive", default=0.1, hi=1.0, unit="m")
-    contact_force_n: float = _rule("positive", default=40.0, hi=10000.0, unit="N")
+    foot_leak_time: float = _rule("positive", default=0.5, hi=100.0, unit='s')
+    force_admittance: float = _rule("nonneg", default=2e-4, hi=0.1, unit='m/(N*s)')
+    height_leak_time: float = _rule("positive", default=0.5, hi=100.0, unit='s')
+    com_admittance: float = _rule("nonneg", default=5.0, hi=1000.0, unit='1/s^2')
+    com_offset_max: float = _rule("positive", default=0.1, hi=1.0, unit='m')
+    contact_force_n: float = _rule("positive", default=40.0, hi=10000.0, unit='N')
     liftoff_load_fraction: float = _rule("fraction_open", default=0.5)
-    liftoff_wait_max: float = _rule("nonneg", default=0.15, hi=5.0, unit="s")
-    landing_depth_max: float = _rule("nonneg", default=0.015, hi=0.2, unit="m")
-    landing_speed: float = _rule("nonneg", default=0.1, hi=5.0, unit="m/s")
-    step_change_max: float = _rule("nonneg", default=0.15, hi=1.0, unit="m")
+    liftoff_wait_max: float = _rule("nonneg", default=0.15, hi=5.0, unit='s')
+    landing_depth_max: float = _rule("nonneg", default=0.015, hi=0.2, unit='m')
+    landing_speed: float = _rule("nonneg", default=0.1, hi=5.0, unit='m/s')
+    step_change_max: float = _rule("nonneg", default=0.15, hi=1.0, unit='m')
     step_ankle_share: float = _rule("fraction_open", default=0.5)
 
 
@@ -489,9 +489,9 @@ class EstimatorConfig:
         position_time: time constant of the leg-odometry position's correction, s.
     """
 
-    attitude_time: float = _rule("positive", default=0.2, hi=100.0, unit="s")
-    velocity_time: float = _rule("positive", default=0.03, hi=100.0, unit="s")
-    position_time: float = _rule("positive", default=0.01, hi=100.0, unit="s")
+    attitude_time: float = _rule("positive", default=0.2, hi=100.0, unit='s')
+    velocity_time: float = _rule("positive", default=0.03, hi=100.0, unit='s')
+    position_time: float = _rule("positive", default=0.01, hi=100.0, unit='s')
 
 
 @dataclass(frozen=True)
@@ -534,15 +534,15 @@ class SimConfig:
     state: Literal["estimated", "ground_truth"] = _rule(
         "choice", default="estimated", choices=("estimated", "ground_truth")
     )
-    timestep: float = _rule("positive", default=0.001, lo=0.0001, hi=0.01, unit="s")
-    kp: float = _rule("positive", default=4.0e4, lo=1.0, hi=10000000.0, unit="N*m/rad")
-    kv: float = _rule("positive", default=800.0, lo=0.01, hi=100000.0, unit="N*m*s/rad")
-    armature: float = _rule("nonneg", default=0.05, hi=10.0, unit="kg*m^2")
-    joint_damping: float = _rule("nonneg", default=1.0, hi=10000.0, unit="N*m*s/rad")
+    timestep: float = _rule("positive", default=0.001, lo=0.0001, hi=0.01, unit='s')
+    kp: float = _rule("positive", default=4.0e4, lo=1.0, hi=10000000.0, unit='N*m/rad')
+    kv: float = _rule("positive", default=800.0, lo=0.01, hi=100000.0, unit='N*m*s/rad')
+    armature: float = _rule("nonneg", default=0.05, hi=10.0, unit='kg*m^2')
+    joint_damping: float = _rule("nonneg", default=1.0, hi=10000.0, unit='N*m*s/rad')
     pads_nx: int = _rule("positive_int", default=5, hi=20)
     pads_ny: int = _rule("positive_int", default=5, hi=20)
-    fall_height: float = _rule("positive", default=0.45, hi=4.0, unit="m")
-    fall_tilt_deg: float = _rule("positive", default=30.0, hi=90.0, unit="deg")
+    fall_height: float = _rule("positive", default=0.45, hi=4.0, unit='m')
+    fall_tilt_deg: float = _rule("positive", default=30.0, hi=90.0, unit='deg')
     feedforward: Literal["none", "inverse_dynamics"] = _rule(
         "choice", default="inverse_dynamics", choices=("none", "inverse_dynamics")
     )
@@ -570,14 +570,14 @@ class FastestConfig:
     The joint-speed bound is ``robot.actuators.velocity_limit_rad_s`` (one home for the limits).
     """
 
-    step_length_min: float = _rule("positive", default=0.25, lo=0.001, hi=2.0, unit="m")
-    step_length_max: float = _rule("positive", default=0.6, lo=0.001, hi=2.0, unit="m")
+    step_length_min: float = _rule("positive", default=0.25, lo=0.001, hi=2.0, unit='m')
+    step_length_max: float = _rule("positive", default=0.6, lo=0.001, hi=2.0, unit='m')
     double_support_min: float = _rule("fraction_open", default=0.05)
     double_support_max: float = _rule("fraction_open", default=0.3)
-    step_height_min: float = _rule("nonneg", default=0.02, hi=0.5, unit="m")
-    step_height_max: float = _rule("nonneg", default=0.08, hi=0.5, unit="m")
-    zmp_margin: float = _rule("nonneg", default=0.02, hi=0.2, unit="m")
-    knee_margin_rad: float = _rule("nonneg", default=0.15, hi=1.5, unit="rad")
+    step_height_min: float = _rule("nonneg", default=0.02, hi=0.5, unit='m')
+    step_height_max: float = _rule("nonneg", default=0.08, hi=0.5, unit='m')
+    zmp_margin: float = _rule("nonneg", default=0.02, hi=0.2, unit='m')
+    knee_margin_rad: float = _rule("nonneg", default=0.15, hi=1.5, unit='rad')
     max_evaluations: int = _rule("positive_int", default=60, hi=10000)
 
 
@@ -1155,7 +1155,9 @@ def _from_description(cfg: Config, user_keys) -> Config:
 
     p = robot_parameters(cfg.robot)
     r = cfg.robot
-    mass = MassConfig(trunk=p.trunk_mass_kg, thigh=p.thigh_mass_kg, shank_foot=p.shank_foot_mass_kg)
+    mass = MassConfig(
+        trunk=p.trunk_mass_kg, thigh=p.thigh_mass_kg, shank_foot=p.shank_foot_mass_kg
+    )
     geometry = GeometryConfig(
         thigh_length=p.thigh_length_m,
         shank_length=p.shank_length_m,

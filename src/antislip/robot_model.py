@@ -1017,10 +1017,7 @@ class LegIK:
         self.data = m.createData()
         self.q_walk = np.concatenate(
             [q_walk[:7]]
-            + [
-                [q_walk[full.joints[full.getJointId(m.names[j])].idx_q]]
-                for j in range(2, m.njoints)
-            ]  # noqa: E501
+            + [[q_walk[full.joints[full.getJointId(m.names[j])].idx_q]] for j in range(2, m.njoints)]  # noqa: E501
         )
         # the reduced model's leg joints, by side, hip first
         self.joints = {s: [m.getJointId(n) for n in desc.legs[s]] for s in SIDES}
