@@ -59,12 +59,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+import numba
 import numpy as np
 
 from .errors import ConfigError, SoleSlides
 
 __all__ = [
+    "SoleQuadrature",
     "YawLimit",
+    "coupled_yaw_ratio",
     "ellipse_accuracy",
     "ellipse_yaw_moment",
     "limit_surface",
@@ -75,6 +78,7 @@ __all__ = [
     "pressure_loads",
     "rectangle_sole",
     "simpson_weights_1d",
+    "sole_quadrature",
     "wrench_cone_yaw_bounds",
     "yaw_limit",
 ]
@@ -721,3 +725,186 @@ def wrench_cone_yaw_bounds(
         & (lo <= hi + tol)
     )
     return np.where(ok, lo, np.nan), np.where(ok, hi, np.nan)
+
+
+# --------------------------------------------------------------------------- for the planner
+
+
+@dataclass(frozen=True, eq=False)
+class SoleQuadrature:
+    """A sole's quadrature points for :func:`coupled_yaw_ratio` (built by :func:`sole_quadrature`).
+
+    Attributes:
+        points: (n, 2) sole frame (origin at the ankle), m.
+        weights: (n,) normalised to sum 1 (uniform pressure).
+        dist: (n, n) |r_k − r_i|, m.
+        centroid: (2,) area centroid, m.
+        j_inv: (2, 2) inverse of Σ w (r − r_c)(r − r_c)ᵀ (linear pressure's gradient), 1/m².
+        tau0_m: min_c Σ w_i |r_i − c|, the yaw moment per μN at f_t = 0, uniform pressure, m.
+    """
+
+    points: np.ndarray
+    weights: np.ndarray
+    dist: np.ndarray
+    centroid: np.ndarray
+    j_inv: np.ndarray
+    tau0_m: float
+
+
+#: Simpson points per side of a rectangular sole in :func:`sole_quadrature` (9 x 9: the ratio
+#: of :func:`coupled_yaw_ratio` within 0.15 % of a 41 x 41 grid's at 0.3 and 0.6 μN).
+QUAD_SIDE = 9
+#: Sub-triangles per side of a polygon sole's fan in :func:`sole_quadrature`.
+QUAD_SUBDIVISIONS = 4
+
+
+def sole_quadrature(
+    length_m: float, width_m: float, polygon_m: np.ndarray | None = None
+) -> SoleQuadrature:
+    """Quadrature of a sole about its ankle: a ``QUAD_SIDE``² Simpson grid of the rectangle, or
+    the centroid rule on ``QUAD_SUBDIVISIONS``² sub-triangles of each fan triangle of a convex
+    polygon (counter-clockwise, m)."""
+    if polygon_m is None:
+        r, w = pad_layout(
+            _positive("length_m", length_m), _positive("width_m", width_m), QUAD_SIDE, QUAD_SIDE
+        )
+    else:
+        r, w = polygon_sole(polygon_m, 1.0, subdivisions=QUAD_SUBDIVISIONS)
+    w = np.asarray(w, dtype=float) / float(np.sum(w))
+    rc = w @ r
+    d = r - rc
+    j = (d * w[:, None]).T @ d
+    dist = np.hypot(r[:, None, 0] - r[None, :, 0], r[:, None, 1] - r[None, :, 1])
+    vals = np.empty(1)
+    _min_g_rows(r, dist, w[None, :].copy(), np.zeros((1, 2)), np.empty((1, 2)), vals)
+    return SoleQuadrature(r, w, dist, rc, np.linalg.inv(j), float(vals[0]))
+
+
+def coupled_yaw_ratio(
+    quad: SoleQuadrature, f_hat: np.ndarray, cop_m: np.ndarray | None = None
+) -> np.ndarray:
+    """Yaw friction left with a tangential load, per unit of the moment-only limit, (m,).
+
+    ρ = min(τ_max, −τ_min)(f_t, CoP) / τ_max(0, uniform): the largest |τ_z| about the ankle
+    that static friction holds together with f_t = f̂ μN (:func:`yaw_limit`'s dual form) under
+    the linear pressure whose centre is the CoP, over the same sole's f_t = 0, uniform-pressure
+    value. T_fcri ρ is then the coupled limit (Eq. 12's μ N r̄ times ρ); ρ = 1 at f̂ = 0 with
+    the CoP at the centroid, ρ = 0 from |f̂| = 1 on (the sole slides).
+
+    Args:
+        quad: from :func:`sole_quadrature`.
+        f_hat: (m, 2) tangential load over μN, sole frame (the force the floor must give).
+        cop_m: (m, 2) centres of pressure, sole frame, m; ``None``: uniform pressure. A CoP
+            outside the kern (the linear pressure would go negative) lifts that part of the sole
+            (:func:`pressure_loads`, per sample).
+
+    Raises:
+        ConfigError: a CoP on or outside the sole.
+    """
+    f = np.asarray(f_hat, dtype=float).reshape(-1, 2)
+    m = len(f)
+    w = quad.weights
+    if cop_m is None:
+        P = np.broadcast_to(w, (m, len(w))).copy()
+    else:
+        a = (np.asarray(cop_m, dtype=float).reshape(-1, 2) - quad.centroid) @ quad.j_inv.T
+        P = w[None, :] * (1.0 + a @ (quad.points - quad.centroid).T)
+        for i in np.flatnonzero(np.any(P < 0.0, axis=1)):  # beyond the kern: a lifted part
+            P[i] = pressure_loads(quad.points, w, 1.0, "linear", cop_m[i])
+    mag = np.hypot(f[:, 0], f[:, 1])
+    inner = mag < 1.0 - SLIDE_RTOL
+    out = np.zeros(m)
+    if np.any(inner):
+        fi, Pi = f[inner], P[inner]
+        b = np.column_stack([fi[:, 1], -fi[:, 0]])
+        c = np.empty((len(fi), 2))
+        hi, lo = np.empty(len(fi)), np.empty(len(fi))
+        _min_g_rows(quad.points, quad.dist, Pi, b, c, hi)
+        _min_g_rows(quad.points, quad.dist, Pi, -b, c, lo)  # −τ_min = min_c g with −b
+        out[inner] = np.minimum(hi, lo) / quad.tau0_m
+    return out
+
+
+@numba.njit(cache=True)
+def _min_g_rows(r, dist, P, B, c_out, val_out):  # pragma: no cover - compiled
+    """min_c g_j(c) = Σ_i P_ji |r_i − c| + B_j · c per row j (compiled; see :func:`_min_g`):
+    the best contact point is the minimiser iff |Σ_{i≠k} P_ji (r_k − r_i)/|r_k − r_i| + B_j|
+    ≤ P_jk (0 in the subdifferential; no other point can be, g being convex); else damped
+    Newton with Armijo backtracking, from the previous row's minimiser when that is lower than
+    the best point (rows are consecutive samples), else from the best point pushed off it along
+    −subgradient."""
+    n = r.shape[0]
+    scale = max(r[:, 0].max() - r[:, 0].min(), r[:, 1].max() - r[:, 1].min())
+    px_prev, py_prev, have_prev = 0.0, 0.0, False
+    for j in range(P.shape[0]):
+        bx, by = B[j, 0], B[j, 1]
+        best, kb = np.inf, 0
+        for k in range(n):
+            s = bx * r[k, 0] + by * r[k, 1]
+            for i in range(n):
+                s += P[j, i] * dist[k, i]
+            if s < best:
+                best, kb = s, k
+        sx, sy = bx, by
+        for i in range(n):
+            d = dist[kb, i]
+            if d > 0.0:
+                sx += P[j, i] * (r[kb, 0] - r[i, 0]) / d
+                sy += P[j, i] * (r[kb, 1] - r[i, 1]) / d
+        sn = np.sqrt(sx * sx + sy * sy)
+        if sn <= P[j, kb]:
+            c_out[j, 0], c_out[j, 1] = r[kb, 0], r[kb, 1]
+            val_out[j] = best
+            have_prev = False
+            continue
+        cx = r[kb, 0] - sx / sn * (1e-3 * scale)
+        cy = r[kb, 1] - sy / sn * (1e-3 * scale)
+        gc = _g_at(cx, cy, r, P[j], bx, by)
+        if have_prev:
+            gp = _g_at(px_prev, py_prev, r, P[j], bx, by)
+            if gp < gc:
+                cx, cy, gc = px_prev, py_prev, gp
+        for _ in range(MAX_NEWTON):
+            gx, gy, hxx, hyy, hxy = bx, by, 0.0, 0.0, 0.0
+            for i in range(n):
+                dx, dy = cx - r[i, 0], cy - r[i, 1]
+                d = max(np.sqrt(dx * dx + dy * dy), 1e-300)
+                ux, uy = dx / d, dy / d
+                gx += P[j, i] * ux
+                gy += P[j, i] * uy
+                a = P[j, i] / d
+                hxx += a * (1.0 - ux * ux)
+                hyy += a * (1.0 - uy * uy)
+                hxy -= a * ux * uy
+            if np.sqrt(gx * gx + gy * gy) <= GRAD_TOL:
+                break
+            reg = 1e-12 / scale
+            hxx += reg
+            hyy += reg
+            det = hxx * hyy - hxy * hxy
+            px = -(hyy * gx - hxy * gy) / det
+            py = -(hxx * gy - hxy * gx) / det
+            slope = gx * px + gy * py
+            t, moved = 1.0, False
+            for _h in range(MAX_HALVINGS):
+                tx, ty = cx + t * px, cy + t * py
+                gt = _g_at(tx, ty, r, P[j], bx, by)
+                if gt <= gc + ARMIJO * t * slope:
+                    cx, cy, gc, moved = tx, ty, gt, True
+                    break
+                t *= 0.5
+            if not moved or t * np.sqrt(px * px + py * py) <= 1e-15 * scale:
+                break
+        c_out[j, 0], c_out[j, 1] = cx, cy
+        val_out[j] = min(gc, best)
+        px_prev, py_prev, have_prev = cx, cy, True
+
+
+@numba.njit(cache=True, inline="always")
+def _g_at(cx, cy, r, p, bx, by):  # pragma: no cover - compiled
+    """g(c) = Σ_i p_i |r_i − c| + b · c."""
+    g = bx * cx + by * cy
+    for i in range(r.shape[0]):
+        dx, dy = cx - r[i, 0], cy - r[i, 1]
+        g += p[i] * np.sqrt(dx * dx + dy * dy)
+    return g
