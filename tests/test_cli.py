@@ -124,3 +124,13 @@ def test_limit_surface_writes_the_table_and_the_figure(tmp_path, capsys):
     assert "| 300 | 0.75 | y | 0.6 |" in capsys.readouterr().out
     assert main(["limit-surface", "--out", str(out), "--fractions", "0,1.2", "--quiet"]) == 2
     assert main(["limit-surface", "--out", str(out), "--loads", "a", "--quiet"]) == 2
+
+
+def test_limits_reports_both_friction_models(capsys):
+    assert main(["limits", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["friction_model"] == "moment_only"
+    assert d["step_cycle_min_s"] == d["step_cycle_min_moment_only_s"]
+    # the compensated default walk: the coupled limit fits the same (floor-bound) cycle
+    assert d["step_cycle_min_limit_surface_s"] == pytest.approx(d["step_cycle_min_s"])
+    # (the uncompensated walk's coupled minimum, 0.79 s against 0.5667 s: tests/test_planner.py)

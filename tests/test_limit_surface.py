@@ -313,3 +313,42 @@ def test_bad_input_is_a_config_error_naming_the_field(pads, call, key):
     with pytest.raises(ConfigError) as info:
         call(pts, loads)
     assert info.value.key == key
+
+
+# ------------------------------------------------------------------ the planner's coupled ratio
+
+
+@pytest.fixture(scope="module")
+def quad():
+    return ls.sole_quadrature(0.25, 0.15)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    fx=st.floats(-0.65, 0.65),
+    fy=st.floats(-0.65, 0.65),
+    cx=st.floats(-0.1, 0.1),
+    cy=st.floats(-0.06, 0.06),
+)
+def test_coupled_ratio_is_the_dual_minimum_under_the_linear_pressure(quad, fx, fy, cx, cy):
+    # the compiled per-sample solve equals yaw_limit's min(τ_max, −τ_min) over the f_t = 0,
+    # uniform value, at any CoP (inside the kern or beyond it, where the sole lifts)
+    f = np.array([[fx, fy]])
+    rho = ls.coupled_yaw_ratio(quad, f, np.array([[cx, cy]]))[0]
+    loads = ls.pressure_loads(quad.points, quad.weights, 1.0, "linear", (cx, cy))
+    y = ls.yaw_limit(quad.points, loads, 1.0, f)
+    assert rho == pytest.approx(min(y.tau_max_nm[0], -y.tau_min_nm[0]) / quad.tau0_m, abs=1e-9)
+
+
+def test_coupled_ratio_is_one_unloaded_and_falls_to_zero_on_the_friction_circle(quad):
+    ray = np.linspace(0.0, 1.0, 21)[:, None] * np.array([[0.6, 0.8]])
+    rho = ls.coupled_yaw_ratio(quad, ray)
+    assert rho[0] == pytest.approx(1.0, abs=1e-12)
+    assert np.all(np.diff(rho) < 0) and rho[-1] == 0.0
+    # the 9 x 9 quadrature's f_t = 0 value is μN r̄ of the continuous sole within 0.1 %
+    assert quad.tau0_m == pytest.approx(mean_radius_rectangle(0.25, 0.15), rel=1e-3)
+
+
+def test_coupled_ratio_refuses_a_cop_off_the_sole(quad):
+    with pytest.raises(ConfigError, match="cop_m"):
+        ls.coupled_yaw_ratio(quad, np.zeros((1, 2)), np.array([[0.2, 0.0]]))

@@ -226,7 +226,6 @@ def test_a_1000_stride_walk_plans_within_the_cap():
     assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)
 
 
-
 # The fast plan against today's plans. Two references: the plain fixed-point loop, still in
 # the planner behind ``planner._FAST`` (always runs), and the planner as it was before the fast
 # path (commit REFERENCE_COMMIT, checked out with ``git worktree`` and run in a subprocess;
@@ -376,3 +375,75 @@ def test_swing_tracks_into_an_earlier_rounds_arrays_equal_a_fresh_call(swing_x):
     for a, b in zip(fresh[:3], into[:3]):
         assert np.array_equal(a, b)
     assert fresh[3] == into[3]
+
+
+# ------------------------------------------------------ planner.friction_model: limit_surface
+
+
+@pytest.fixture(scope="module")
+def coupled_plans():
+    base = load_config(None)
+    return plan(base, case=1), plan(
+        base.with_overrides({"planner.friction_model": "limit_surface"}), case=1
+    )
+
+
+def test_the_coupled_limit_is_kept_and_only_removes_friction(coupled_plans):
+    mo, p = coupled_plans
+    # the closed-form floor (M_z^pend = 0) binds both at the default walk: the same cycle
+    assert p.summary["cycle_s"] == mo.summary["cycle_s"]
+    assert np.all(np.abs(p.mz_required) <= p.t_fcri + FRICTION_TOL)
+    assert np.all(p.t_fcri <= mo.t_fcri + 1e-12)
+    ss = p.support != DOUBLE
+    rho = p.t_fcri[ss] / mo.t_fcri[ss]
+    # the swing's bang phases load the sole: 4-9 % less yaw friction there, so the swing
+    # accelerates for longer (its coast shrinks); the compensated pendulum cancels most of the
+    # leg's tangential force (f_t ≈ 50 kg × −4 m/s² + 10 kg × 15 m/s²)
+    assert 0.85 < np.median(rho) < 0.99
+    coast = [sw["t_ac_s"] + sw["t_de_s"] for sw in p.summary["swings"]]
+    coast0 = [sw["t_ac_s"] + sw["t_de_s"] for sw in mo.summary["swings"]]
+    assert all(a > b for a, b in zip(coast, coast0))
+
+
+def test_the_coupled_limit_is_that_of_the_plans_own_motion(coupled_plans):
+    # recomputed per sample with the slow reference (pressure_loads + yaw_limit) from the
+    # returned plan: tangential force from its accelerations, CoP its three-mass ZMP
+    from antislip import limit_surface as ls
+
+    mo, p = coupled_plans
+    cfg = p.config
+    r, mu = cfg.robot, cfg.ground.mu_design
+    q = ls.sole_quadrature(r.sole.length, r.sole.width)
+    rbar = mo.limits.rbar_m
+    for sw in p.timeline.swings[1:4]:
+        acc = (p.ankle_acc_left, p.ankle_acc_right)[sw.leg]
+        for k in range(sw.k0, sw.k0 + sw.n, 37):
+            normal = mo.t_fcri[k] / (mu * rbar)
+            f = (r.m_pend * p.com_acc[k, :2] + r.m_leg * acc[k, :2]) / (mu * normal)
+            cop = p.zmp_three_mass[k] - sw.p_support[:2]
+            loads = ls.pressure_loads(q.points, q.weights, 1.0, "linear", cop)
+            y = ls.yaw_limit(q.points, loads, 1.0, f[None, :])
+            rho = min(y.tau_max_nm[0], -y.tau_min_nm[0]) / q.tau0_m
+            assert p.t_fcri[k] == pytest.approx(mo.t_fcri[k] * rho, rel=1e-9), (sw.leg, k)
+
+
+def test_the_coupled_limit_refuses_the_uncompensated_walk_at_the_default_cycle():
+    # without the compensation the leg's tangential force reaches the sole (ρ ~ 0.5): the
+    # friction swing no longer fits the cycle the moment-only limit allows
+    cfg = load_config(None).with_overrides(
+        {"planner.friction_model": "limit_surface", "gait.cycle": 0.51 / 0.9}
+    )
+    plan(cfg, case=1)  # compensated: fits
+    with pytest.raises(InfeasibleGait, match="yaw friction"):
+        plan(cfg, case=2)
+
+
+@pytest.mark.slow
+def test_the_readme_coupled_minimum_cycle_of_the_uncompensated_walk():
+    from antislip.cycle import min_slip_free_cycle
+
+    cfg = load_config(None).with_overrides(
+        {"planner.friction_model": "limit_surface", "gait.zmp_compensation": False}
+    )
+    found = min_slip_free_cycle(cfg, swing_x="friction")
+    assert found.cycle_s == pytest.approx(0.79, abs=1e-9)  # moment-only: 0.5667 s

@@ -360,3 +360,20 @@ def test_pad_compensation_needs_the_feedforward(short_plan, short_result):
 
 def test_simulation_module_is_the_loop():
     assert sim_mod.simulate is simulate
+
+
+@pytest.mark.slow
+def test_the_readme_coupled_limit_walks_twenty_strides_slip_free():
+    """README, "In the planner: planner.friction_model": Case 1 at each model's minimum cycle
+    (the same, 0.5667 s), stabilized, 20 strides (docs/results/friction_model/)."""
+    slip = {}
+    for fm in ("moment_only", "limit_surface"):
+        cfg = load_config(None).with_overrides(
+            {"gait.steps": 20, "planner.friction_model": fm, "sim.control": "stabilized"}
+        )
+        m = simulate(plan(cfg, case=1)).metrics
+        assert not m["fell"] and m["strides_completed"] == 20, fm
+        slip[fm] = m["total_foot_yaw_slip_deg"]
+    assert slip["moment_only"] == pytest.approx(0.008, abs=0.005)
+    assert slip["limit_surface"] == pytest.approx(0.015, abs=0.005)
+    assert max(slip.values()) <= 0.2

@@ -74,6 +74,15 @@ def cmd_limits(args: argparse.Namespace) -> int:
     d["t_swing_min_s"] = found.n_single_support * cfg.planner.dt
     d["speed_max_kmh"] = found.speed_kmh
     d["model"] = cfg.planner.model
+    d["friction_model"] = cfg.planner.friction_model
+    for fm in ("moment_only", "limit_surface"):  # both yaw limits' minimum cycles
+        other = found
+        if fm != cfg.planner.friction_model:
+            other = min_slip_free_cycle(
+                cfg.with_overrides({"planner.friction_model": fm}), swing_x="friction"
+            )
+        d[f"step_cycle_min_{fm}_s"] = other.cycle_s
+        d[f"speed_max_{fm}_kmh"] = other.speed_kmh
     if args.json:
         print(json.dumps(d, indent=2))
     else:

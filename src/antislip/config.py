@@ -359,6 +359,12 @@ class PlannerConfig:
         mpend_iterations: most rounds of the swing / pendulum-moment fixed point (Eq. 24).
         mpend_tol: stop when M_z^pend changes less than this between rounds, N*m; the swing is
             planned against T_fcri minus this margin, so the final plan keeps the limit exactly.
+        friction_model: the support sole's yaw friction limit. ``moment_only`` is the paper's
+            T_fcri = μ N r̄ (Eqs. 11-12), as if the sole carried no tangential force;
+            ``limit_surface`` the coupled limit (:mod:`antislip.limit_surface`): at each sample
+            the largest yaw moment static friction holds together with the planned tangential
+            force (the three masses' horizontal Σ m a) under the linear pressure centred on the
+            planned (three-mass) ZMP; it joins the M_z^pend fixed point.
     """
 
     dt: float = _rule("positive", default=0.001, lo=0.0001, hi=0.01, unit='s')
@@ -377,6 +383,9 @@ class PlannerConfig:
     mb_iterations: int = _rule("positive_int", default=12, hi=100)
     mpend_iterations: int = _rule("positive_int", default=30, hi=1000)
     mpend_tol: float = _rule("positive", default=1e-3, lo=1e-09, hi=10.0, unit='N*m')
+    friction_model: Literal["moment_only", "limit_surface"] = _rule(
+        "choice", default="moment_only", choices=("moment_only", "limit_surface")
+    )
 
 
 @dataclass(frozen=True)

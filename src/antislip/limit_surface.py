@@ -809,8 +809,14 @@ def coupled_yaw_ratio(
     else:
         a = (np.asarray(cop_m, dtype=float).reshape(-1, 2) - quad.centroid) @ quad.j_inv.T
         P = w[None, :] * (1.0 + a @ (quad.points - quad.centroid).T)
-        for i in np.flatnonzero(np.any(P < 0.0, axis=1)):  # beyond the kern: a lifted part
-            P[i] = pressure_loads(quad.points, w, 1.0, "linear", cop_m[i])
+        out_k = np.flatnonzero(np.any(P < 0.0, axis=1))  # beyond the kern: a lifted part
+        if len(out_k):
+            cop = np.asarray(cop_m, dtype=float).reshape(-1, 2)[out_k]
+            for i in out_k[~_inside(quad, cop)]:
+                pressure_loads(quad.points, w, 1.0, "linear", cop_m[i])  # raises, naming it
+            Pc = np.empty((len(out_k), len(w)))
+            _clipped_pressure_rows(quad.points, w, quad.centroid, cop, Pc)
+            P[out_k] = Pc
     mag = np.hypot(f[:, 0], f[:, 1])
     inner = mag < 1.0 - SLIDE_RTOL
     out = np.zeros(m)
@@ -908,3 +914,69 @@ def _g_at(cx, cy, r, p, bx, by):  # pragma: no cover - compiled
         dx, dy = cx - r[i, 0], cy - r[i, 1]
         g += p[i] * np.sqrt(dx * dx + dy * dy)
     return g
+
+
+def _inside(quad: SoleQuadrature, cop: np.ndarray) -> np.ndarray:
+    """(m,) whether each CoP lies strictly inside the convex hull of the quadrature points."""
+    from scipy.spatial import ConvexHull
+
+    eq = ConvexHull(quad.points).equations
+    scale = float(np.ptp(quad.points, axis=0).max())
+    return np.all(cop @ eq[:, :2].T + eq[:, 2] < -1e-9 * scale, axis=1)
+
+
+@numba.njit(cache=True)
+def _clipped_pressure_rows(r, w, rc, cop, out):  # pragma: no cover - compiled
+    """:func:`pressure_loads`' clipped linear pressure (normalised to 1) for each CoP row
+    (strictly inside the support): semismooth Newton on the convex F(q) of its docstring, with
+    backtracking, compiled."""
+    n = r.shape[0]
+    scale = max(r[:, 0].max() - r[:, 0].min(), r[:, 1].max() - r[:, 1].min())
+    x = np.empty((n, 3))
+    for i in range(n):
+        x[i, 0] = 1.0
+        x[i, 1] = (r[i, 0] - rc[0]) / scale
+        x[i, 2] = (r[i, 1] - rc[1]) / scale
+    wsum = w.sum()
+    for j in range(cop.shape[0]):
+        t0, t1, t2 = 1.0, (cop[j, 0] - rc[0]) / scale, (cop[j, 1] - rc[1]) / scale
+        q0, q1, q2 = 1.0 / wsum, 0.0, 0.0
+        for _ in range(MAX_NEWTON):
+            g0, g1, g2 = -t0, -t1, -t2
+            h = np.zeros((3, 3))
+            f0 = -(q0 * t0 + q1 * t1 + q2 * t2)
+            for i in range(n):
+                p = q0 * x[i, 0] + q1 * x[i, 1] + q2 * x[i, 2]
+                if p > 0.0:
+                    f0 += 0.5 * w[i] * p * p
+                    g0 += w[i] * p * x[i, 0]
+                    g1 += w[i] * p * x[i, 1]
+                    g2 += w[i] * p * x[i, 2]
+                    for a in range(3):
+                        for b in range(3):
+                            h[a, b] += w[i] * x[i, a] * x[i, b]
+            if np.sqrt(g0 * g0 + g1 * g1 + g2 * g2) <= 1e-13:
+                break
+            for a in range(3):
+                h[a, a] += 1e-14
+            st = -np.linalg.solve(h, np.array([g0, g1, g2]))
+            slope = g0 * st[0] + g1 * st[1] + g2 * st[2]
+            t = 1.0
+            while t > 1e-12:
+                a0, a1, a2 = q0 + t * st[0], q1 + t * st[1], q2 + t * st[2]
+                ft = -(a0 * t0 + a1 * t1 + a2 * t2)
+                for i in range(n):
+                    p = a0 * x[i, 0] + a1 * x[i, 1] + a2 * x[i, 2]
+                    if p > 0.0:
+                        ft += 0.5 * w[i] * p * p
+                if ft <= f0 + ARMIJO * t * slope:
+                    break
+                t *= 0.5
+            q0, q1, q2 = q0 + t * st[0], q1 + t * st[1], q2 + t * st[2]
+        tot = 0.0
+        for i in range(n):
+            p = w[i] * max(0.0, q0 * x[i, 0] + q1 * x[i, 1] + q2 * x[i, 2])
+            out[j, i] = p
+            tot += p
+        for i in range(n):
+            out[j, i] /= tot

@@ -31,6 +31,7 @@ from .footsteps import DOUBLE, Timeline, build_timeline
 from .friction import t_fcri as t_fcri_fn
 from .io import write_json, write_npz
 from .kinematics import JOINT_NAMES, leg_ik, range_violation
+from .limit_surface import SoleQuadrature, coupled_yaw_ratio, sole_quadrature
 from .limits import GaitLimits, gait_limits, sole_mean_radius
 from .lipm import cart_table_zmp, mz_pend
 from .preview import _closed_loop, _feedforward_rows, preview_gains, preview_track
@@ -250,6 +251,7 @@ def _swing_tracks(
     scale: list[float] | None = None,
     into: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     groups: list[tuple] | None = None,
+    t_limit: list[np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
     """Ankle positions and accelerations (2, N, 3) with every swing filled in; T_fcri (N,).
 
@@ -263,6 +265,8 @@ def _swing_tracks(
     M_z^pend): only the swings' x and ẍ are rewritten, in place (y, z, z̈ and T_fcri do not
     depend on M_z^pend); the values are those of a fresh call. ``groups``: what
     :func:`_swing_groups` returned for the same arguments (computed when not given).
+    ``t_limit``: per swing, the yaw limit (n + 1,) to plan against instead of Eq. 11's T_fcri
+    (``planner.friction_model: limit_surface``), N*m.
     """
     scale = scale or [1.0] * len(tl.swings)
     dt = tl.dt
@@ -278,6 +282,8 @@ def _swing_tracks(
         for grp in groups or _swing_groups(cfg, tl, lifts, margin_nm, scale):
             idx, n, n_x, tf, sgn, k, sc, dist = grp
             mz = np.array([mz_pend_swings[i][:n_x] for i in idx])
+            if t_limit is not None:
+                tf = np.array([t_limit[i][:n_x] for i in idx]) - margin_nm
             # acceleration_bounds for every swing of the group at once (the same arithmetic)
             x, _, a, t_ac, t_de = bang_coast_bang_rows(
                 sc * ((tf + sgn * mz) / k), sc * ((tf - sgn * mz) / k), dist, dt
@@ -415,6 +421,55 @@ def _x_round(
         )
 
 
+@functools.lru_cache(maxsize=16)
+def _sole_quadrature(sole) -> SoleQuadrature:
+    """:func:`antislip.limit_surface.sole_quadrature` of a sole config (cached)."""
+    poly = None if sole.polygon is None else np.asarray(sole.polygon, dtype=float)
+    return sole_quadrature(sole.length, sole.width, poly)
+
+
+def _coupled_limit(cfg, st, pos, acc, sw_k, sw_o, sw_leg, sw_t_fcri) -> np.ndarray:
+    """The coupled yaw limit (``planner.friction_model: limit_surface``) at the swings' samples
+    ``sw_k``, N*m: Eq. 11-12's T_fcri times :func:`antislip.limit_surface.coupled_yaw_ratio`
+    of the support sole (origin at the support ankle ``sw_o``) under the tangential force
+    f_t = m_pend c̈ + m_swg ẍ_swg (the support leg is at rest) and the linear pressure centred
+    on the three-mass ZMP, both of the motion (``st`` the preview track, ``pos``/``acc`` the
+    legs); f_t over μ_d N, with N of Eq. 11 (= T_fcri / (μ_d r̄))."""
+    r, g = cfg.robot, cfg.planner.gravity
+    mu = cfg.ground.mu_design
+    a_com = st[sw_k, 2, :]
+    f_t = r.m_pend * a_com + r.m_leg * acc[sw_leg, sw_k, :2]
+    normal = sw_t_fcri / (mu * sole_mean_radius(r.sole))
+    m = sw_k.size
+    com = np.column_stack([st[sw_k, 0, 0], st[sw_k, 0, 1], np.full(m, r.com_height)])
+    com_acc = np.column_stack([a_com, np.zeros(m)])
+    zmp = zmp_of_point_masses(
+        [r.m_pend, r.m_leg, r.m_leg],
+        [com, pos[0, sw_k], pos[1, sw_k]],
+        [com_acc, acc[0, sw_k], acc[1, sw_k]],
+        g,
+    )
+    try:
+        rho = coupled_yaw_ratio(_sole_quadrature(r.sole), f_t / (mu * normal)[:, None], zmp - sw_o)
+    except ConfigError:  # a CoP off the support sole: no linear pressure has it
+        j = int(np.argmax(np.abs(zmp - sw_o).max(axis=1)))
+        raise InfeasibleGait(
+            "ZMP (limit surface): the planned three-mass ZMP leaves the support sole",
+            float(np.abs(zmp - sw_o)[j].max()),
+            float(max(r.sole.length, r.sole.width) / 2),
+            "m",
+            "no pressure on the sole has that centre",
+        ) from None
+    # ρ ≤ 0: a tangential force off the CoP that needs a yaw moment of its own (no moment
+    # range about the ankle contains 0); kept at 1e-9 so the plan's ratios stay finite
+    return sw_t_fcri * np.maximum(rho, RHO_FLOOR)
+
+
+#: The smallest coupled-limit ratio kept (:func:`_coupled_limit`): a sample that holds no yaw
+#: moment at all has T = 1e-9 T_fcri.
+RHO_FLOOR = 1e-9
+
+
 def _three_mass_stage(
     cfg: Config,
     tl: Timeline,
@@ -457,17 +512,31 @@ def _three_mass_stage(
     sw_o = np.concatenate([np.tile(sw.p_support[:2], (sw.n + 1, 1)) for sw in tl.swings])
     sw_split = np.cumsum([sw.n + 1 for sw in tl.swings])[:-1]
     mz_prev = np.concatenate(mz_sw)
+    coupled = pl.friction_model == "limit_surface"
+    t_lim = t_lim_prev = None  # the coupled limit at the swings' samples, by round
+    sw_leg = np.concatenate([np.full(sw.n + 1, sw.leg) for sw in tl.swings])
+    sw_t_fcri = np.concatenate([lifts[sw.n][2] for sw in tl.swings])
     off_x = np.zeros(tl.t.size) if offset is None else np.ascontiguousarray(offset[:, 0])
     sc = scale or [1.0] * len(tl.swings)
     groups = _swing_groups(cfg, tl, lifts, margin, sc) if friction else None
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
         mz_all = None
-        if not (_FAST and fixed_ref and iterations == 1 and max_iter > 1):
+        if not (_FAST and fixed_ref and iterations == 1 and max_iter > 1 and not coupled):
             # (the uncompensated first round only needs the preview's M_z^pend; later rounds
             # rewrite only the swings' x and ẍ of the first round's arrays)
             into = (pos, acc, tf_all) if _FAST and pos is not None else None
+            limit = None if t_lim is None else np.split(t_lim, sw_split)
             pos, acc, tf_all, info = _swing_tracks(
-                cfg, tl, mz_sw, tf_rest, lifts, margin, scale, into=into, groups=groups
+                cfg,
+                tl,
+                mz_sw,
+                tf_rest,
+                lifts,
+                margin,
+                scale,
+                into=into,
+                groups=groups,
+                t_limit=limit,
             )
         if st is None or not _FAST:
             pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
@@ -513,11 +582,23 @@ def _three_mass_stage(
             # M_z^pend about each support ankle over its swing, every swing in one call
             mz_all = mz_pend(r.m_pend, zmp_pend[sw_k], st[sw_k, 2, :], sw_o)
         change = float(np.max(np.abs(mz_all - mz_prev)))
+        if coupled and pos is not None:
+            # the coupled limit of this round's motion; the next round plans against it, and
+            # the margin must cover both changes: |ΔM_z^pend| + |ΔT| < tol
+            t_lim_prev, t_lim = (
+                t_lim,
+                _coupled_limit(cfg, st, pos, acc, sw_k, sw_o, sw_leg, sw_t_fcri),
+            )
+            base = sw_t_fcri if t_lim_prev is None else t_lim_prev
+            change += float(np.max(np.abs(t_lim - base)))
         if change < pl.mpend_tol:
             break  # the arrays of this round already satisfy the limit (margin >= change)
         mz_sw, mz_prev = np.split(mz_all, sw_split), mz_all
     if pos is None:  # converged in the skipped first round: its swing, as the plain loop's
         pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
+    if coupled:  # the plan's limit: the coupled one of the motion returned
+        for sw, lim in zip(tl.swings, np.split(t_lim, sw_split)):
+            tf_all[sw.k0 : sw.k0 + sw.n] = lim[:-1]
     if friction and change >= pl.mpend_tol:
         raise InfeasibleGait(
             "yaw friction (Eq. 24): M_z^pend fixed point did not converge",
