@@ -210,7 +210,9 @@ def replan(
     mpend_tol_nm: float | None = REPLAN_MPEND_TOL_NM,
 ) -> GaitPlan:
     """The rest of ``plan`` from time t and the measured CoM ``state`` (see the module
-    docstring).
+    docstring). The yaw limit is the plan's ``t_fcri``: with ``planner.friction_model:
+    limit_surface`` the coupled limit of the planned motion, not re-evaluated for the
+    corrected one.
 
     Args:
         plan: from :func:`antislip.plan` (the whole walk).
