@@ -74,7 +74,8 @@ for robot in romeo g1; do
   antislip fastest --config "examples/$robot.yaml" --set planner.model=multibody \
     --out "$R/fastest_${robot}_multibody" --quiet
   antislip simulate --config "$R/fastest_${robot}_multibody/fastest.yaml" --set gait.steps=10 \
-    --out "$R/sim_${robot}_fastest_mbgait" --quiet
+    --out "$R/sim_${robot}_fastest_mbgait" --quiet \
+    || true  # Romeo's: its 10-stride multibody plan is refused, 1.00001 x T_fcri (README)
   # the example's steps at a 1 s cycle, planned with the multibody model
   antislip simulate --config "examples/$robot.yaml" --set gait.steps=10 --set gait.cycle=1.0 \
     --set planner.model=multibody --out "$R/sim_${robot}_slow" --quiet
@@ -92,6 +93,20 @@ antislip pushes --config docs/results/pushes_cycle08.yaml --out "$R/pushes_cycle
 # the coupled friction limit: the pad sole's yaw breakaway under a tangential load
 antislip limit-surface --out "$R/limit_surface" --quiet
 antislip limit-surface --cop 0.06,0 --out "$R/limit_surface_cop" --quiet
+# the planner's coupled yaw limit (planner.friction_model): both models' minimum cycles, and
+# Case 1 at its minimum cycle, stabilized, 20 and 50 strides
+mkdir -p "$R/friction_model"
+antislip limits --json > "$R/friction_model/limits_default.json"
+antislip limits --json --set gait.zmp_compensation=false --set planner.friction_model=limit_surface \
+  > "$R/friction_model/limits_uncompensated_limit_surface.json"
+for fm in moment_only limit_surface; do
+  for n in 20 50; do
+    antislip simulate --control stabilized --set gait.steps=$n --set planner.friction_model=$fm \
+      --out "$R/friction_model/sim_${fm}_$n" --quiet
+    mv "$R/friction_model/sim_${fm}_$n/metrics.json" "$R/friction_model/metrics_${fm}_$n.json"
+    rm -r "$R/friction_model/sim_${fm}_$n"
+  done
+done
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"
