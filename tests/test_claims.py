@@ -109,8 +109,8 @@ def _fastest_at_stored(job: tuple[str, dict[str, Any]]) -> dict[str, Any]:
 #: The rows whose optimiser this file reruns whole (see the module docstring).
 FULL_OPTIMISER = {"lumped_three_mass"}
 FASTEST_ROWS = {
-    "lumped_three_mass": ({}, 3.33, 0.075),
-    "lumped_multibody": ({"planner.model": "multibody"}, 3.10, 0.016),
+    "lumped_three_mass": ({}, 3.33, 0.104),
+    "lumped_multibody": ({"planner.model": "multibody"}, 3.10, 0.017),
     "distributed_multibody": (
         {"planner.model": "multibody", "robot.mass_distribution": "distributed"},
         2.48,

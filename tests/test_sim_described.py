@@ -13,7 +13,7 @@ import pytest
 
 pytest.importorskip("pinocchio")
 
-from antislip import load_config, plan  # noqa: E402
+from antislip import InfeasibleGait, load_config, plan  # noqa: E402
 from antislip.cli import main  # noqa: E402
 from antislip.multibody import whole_body  # noqa: E402
 from antislip.robot_model import leg_ik_of, robot_parameters  # noqa: E402
@@ -145,7 +145,7 @@ def test_the_readme_romeo_walks_ten_strides_at_a_1s_cycle():
     assert not m["fell"] and m["strides_completed"] == 10
     # pinned to docs/results/sim_romeo_slow; the walk is chaotic at this level (a 1e-16 m
     # change of the plan moved the slip by 0.06 deg): rerun that study when the plan changes
-    assert m["total_foot_yaw_slip_deg"] == pytest.approx(0.52, abs=0.05)
+    assert m["total_foot_yaw_slip_deg"] == pytest.approx(0.55, abs=0.05)
     assert m["max_abs_yaw_deg"] == pytest.approx(0.28, abs=0.05)
     assert m["max_mz_ratio"] < 1.0
 
@@ -153,10 +153,9 @@ def test_the_readme_romeo_walks_ten_strides_at_a_1s_cycle():
 @pytest.mark.parametrize(
     ("fastest", "fall_s", "strides", "mz_ratio"),
     [
-        ("fastest_romeo", 5.08, 4, 1.74),
-        ("fastest_g1", 4.33, 5, 2.01),
-        ("fastest_romeo_multibody", 5.44, 7, 1.68),
-        ("fastest_g1_multibody", 7.69, 10, 1.22),
+        ("fastest_romeo", 5.23, 5, 1.90),
+        ("fastest_g1", 4.24, 5, 2.01),
+        ("fastest_g1_multibody", 7.28, 8, 0.88),
     ],
 )
 @pytest.mark.slow
@@ -169,6 +168,16 @@ def test_the_readme_fastest_gaits_fall_in_simulation(fastest, fall_s, strides, m
     assert m["fell"] and m["strides_completed"] == strides
     assert m["fall_time_s"] == pytest.approx(fall_s, abs=0.05)
     assert m["max_mz_ratio"] == pytest.approx(mz_ratio, abs=0.05)
+
+
+@pytest.mark.slow
+def test_the_readme_romeo_multibody_fastest_gait_is_refused_over_ten_strides():
+    """README, walking in the simulator: Romeo's fastest gait by the multibody model sits on the
+    yaw limit of the walk it was found on; planned over 10 strides it ends just over it."""
+    results = Path(__file__).parents[1] / "docs" / "results"
+    cfg = load_config(results / "fastest_romeo_multibody" / "fastest.yaml")
+    with pytest.raises(InfeasibleGait, match="yaw friction, multibody model"):
+        plan(cfg.with_overrides({"gait.steps": 10}), case=1)
 
 
 @pytest.mark.slow

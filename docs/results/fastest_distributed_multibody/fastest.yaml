@@ -1,5 +1,11 @@
 schema_version: 1
 robot:
+  description: null
+  feet:
+    left: null
+    right: null
+  posture: {}
+  stance_reach_fraction: 0.84
   mass:
     trunk: 30.0
     thigh: 10.0
@@ -123,6 +129,7 @@ sim:
   feedforward: inverse_dynamics
   compensate_pads: true
   latency_steps: 0
+  step_adjustment: false
   push:
     time: 0.0
     force:
@@ -158,6 +165,8 @@ sim:
     liftoff_wait_max: 0.15
     landing_depth_max: 0.015
     landing_speed: 0.1
+    step_change_max: 0.15
+    step_ankle_share: 0.5
   estimator:
     attitude_time: 0.2
     velocity_time: 0.03

@@ -93,12 +93,12 @@ robot:
       - -0.5
       - 0.5
 gait:
-  step_length: 0.36121535093698576
+  step_length: 0.3568807760039684
   step_width: 0.13
   steps: 6
-  cycle: 0.5505263157894738
+  cycle: 0.5515789473684211
   double_support_ratio: 0.05
-  step_height: 0.03211266949026745
+  step_height: 0.04291589891596741
   swing_x: friction
   zmp_compensation: true
   closing_step: true
@@ -122,6 +122,7 @@ planner:
   mb_iterations: 12
   mpend_iterations: 30
   mpend_tol: 0.001
+  friction_model: moment_only
 sim:
   control: stabilized
   state: estimated
@@ -137,6 +138,7 @@ sim:
   feedforward: inverse_dynamics
   compensate_pads: true
   latency_steps: 0
+  step_adjustment: false
   push:
     time: 0.0
     force:
@@ -172,6 +174,8 @@ sim:
     liftoff_wait_max: 0.15
     landing_depth_max: 0.015
     landing_speed: 0.1
+    step_change_max: 0.15
+    step_ankle_share: 0.5
   estimator:
     attitude_time: 0.2
     velocity_time: 0.03

@@ -1,5 +1,11 @@
 schema_version: 1
 robot:
+  description: null
+  feet:
+    left: null
+    right: null
+  posture: {}
+  stance_reach_fraction: 0.84
   mass:
     trunk: 30.0
     thigh: 10.0
@@ -79,12 +85,12 @@ robot:
       - -0.5
       - 0.5
 gait:
-  step_length: 0.5560572379145405
+  step_length: 0.5560567699794672
   step_width: 0.172
   steps: 6
   cycle: 0.6010526315789475
   double_support_ratio: 0.05
-  step_height: 0.03484719817809443
+  step_height: 0.035254872671997436
   swing_x: friction
   zmp_compensation: true
   closing_step: true
@@ -123,6 +129,7 @@ sim:
   feedforward: inverse_dynamics
   compensate_pads: true
   latency_steps: 0
+  step_adjustment: false
   push:
     time: 0.0
     force:
@@ -158,6 +165,8 @@ sim:
     liftoff_wait_max: 0.15
     landing_depth_max: 0.015
     landing_speed: 0.1
+    step_change_max: 0.15
+    step_ankle_share: 0.5
   estimator:
     attitude_time: 0.2
     velocity_time: 0.03

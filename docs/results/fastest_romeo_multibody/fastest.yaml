@@ -111,12 +111,12 @@ robot:
       - -0.5
       - 0.5
 gait:
-  step_length: 0.13935686667862493
+  step_length: 0.13994866921423468
   step_width: 0.192
   steps: 6
-  cycle: 0.488421052631579
+  cycle: 0.49052631578947375
   double_support_ratio: 0.05
-  step_height: 0.02000000000004786
+  step_height: 0.020012481987664595
   swing_x: friction
   zmp_compensation: true
   closing_step: true
@@ -155,6 +155,7 @@ sim:
   feedforward: inverse_dynamics
   compensate_pads: true
   latency_steps: 0
+  step_adjustment: false
   push:
     time: 0.0
     force:
@@ -190,6 +191,8 @@ sim:
     liftoff_wait_max: 0.15
     landing_depth_max: 0.015
     landing_speed: 0.1
+    step_change_max: 0.15
+    step_ankle_share: 0.5
   estimator:
     attitude_time: 0.2
     velocity_time: 0.03
