@@ -71,6 +71,12 @@ class PreviewGains:
     ff_x_end: np.ndarray
     ff_x_sum: np.ndarray
 
+    @property
+    def ff_terms(self) -> tuple:
+        """(ff_c, ff_x1, ff_ac, ff_x_end, ff_x_sum, N_L): the preview term's recursion, the
+        leading arguments of the compiled :func:`_feedforward_rows`."""
+        return (self.ff_c, self.ff_x1, self.ff_ac, self.ff_x_end, self.ff_x_sum, self.g_p.size)
+
 
 def cart_table(dt: float, z_c: float, g: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Discrete cart-table model (A, B, C) at period dt."""
@@ -183,16 +189,7 @@ def _feedforward(gains: PreviewGains, P: np.ndarray) -> np.ndarray:
     G_p(j) = c · (Ã_cᵀ)^{j−1} X_1 (Eq. 33's gains), so the sum is a 4-state recursion run
     backward from the end, O(N) instead of the O(N N_L) sum (or an FFT of N + N_L)."""
     P = np.ascontiguousarray(P, dtype=float)
-    return _feedforward_rows(
-        gains.ff_c,
-        gains.ff_x1,
-        gains.ff_ac,
-        gains.ff_x_end,
-        gains.ff_x_sum,
-        gains.g_p.size,
-        P,
-        np.empty(P.shape),
-    )
+    return _feedforward_rows(*gains.ff_terms, P, np.empty(P.shape))
 
 
 @numba.njit(cache=True)
