@@ -477,7 +477,8 @@ def test_the_readme_limits_of_each_robot(name, capsys):
     stored = json.loads((EXAMPLES.parent / "docs" / "results" / f"limits_{name}.json").read_text())
     assert main(["limits", "--json", "--config", str(EXAMPLES / f"{name}.yaml")]) == 0
     now = json.loads(capsys.readouterr().out)
-    for key in ("t_fcri_nm", "step_cycle_bound_s", "step_cycle_min_s", "speed_max_kmh"):
+    keys = ("t_fcri_nm", "step_cycle_bound_s", "step_cycle_min_s", "speed_max_kmh")
+    for key in (*keys, "step_cycle_min_limit_surface_s"):  # the coupled limit's too (README)
         assert now[key] == pytest.approx(stored[key], rel=1e-9), key
 
 

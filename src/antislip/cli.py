@@ -76,13 +76,17 @@ def cmd_limits(args: argparse.Namespace) -> int:
     d["model"] = cfg.planner.model
     d["friction_model"] = cfg.planner.friction_model
     for fm in ("moment_only", "limit_surface"):  # both yaw limits' minimum cycles
-        other = found
-        if fm != cfg.planner.friction_model:
+        if fm == cfg.planner.friction_model:
+            d[f"step_cycle_min_{fm}_s"], d[f"speed_max_{fm}_kmh"] = found.cycle_s, found.speed_kmh
+            continue
+        try:
             other = min_slip_free_cycle(
                 cfg.with_overrides({"planner.friction_model": fm}), swing_x="friction"
             )
-        d[f"step_cycle_min_{fm}_s"] = other.cycle_s
-        d[f"speed_max_{fm}_kmh"] = other.speed_kmh
+            d[f"step_cycle_min_{fm}_s"], d[f"speed_max_{fm}_kmh"] = other.cycle_s, other.speed_kmh
+        except AntislipError as exc:  # the other model's own limit: said, not raised
+            d[f"step_cycle_min_{fm}_s"] = d[f"speed_max_{fm}_kmh"] = None
+            d[f"{fm}_error"] = str(exc)
     if args.json:
         print(json.dumps(d, indent=2))
     else:

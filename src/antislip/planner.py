@@ -428,37 +428,43 @@ def _sole_quadrature(sole) -> SoleQuadrature:
     return sole_quadrature(sole.length, sole.width, poly)
 
 
-def _coupled_limit(cfg, st, pos, acc, sw_k, sw_o, sw_leg, sw_t_fcri) -> np.ndarray:
+def _coupled_limit(cfg, st, pos, acc, sw_k, sw_o, sw_leg, sw_t_fcri, zmp_ref=None) -> np.ndarray:
     """The coupled yaw limit (``planner.friction_model: limit_surface``) at the swings' samples
     ``sw_k``, N*m: Eq. 11-12's T_fcri times :func:`antislip.limit_surface.coupled_yaw_ratio`
     of the support sole (origin at the support ankle ``sw_o``) under the tangential force
     f_t = m_pend c̈ + m_swg ẍ_swg (the support leg is at rest) and the linear pressure centred
-    on the three-mass ZMP, both of the motion (``st`` the preview track, ``pos``/``acc`` the
-    legs); f_t over μ_d N, with N of Eq. 11 (= T_fcri / (μ_d r̄))."""
+    on the planned ZMP of the motion (``st`` the preview track, ``pos``/``acc`` the legs): the
+    three-mass ZMP, or, given ``zmp_ref`` (the multibody rounds, whose whole-body ZMP tracks
+    the reference while the three-mass one is offset from it), the reference. f_t over μ_d N,
+    with N of Eq. 11 (= T_fcri / (μ_d r̄))."""
     r, g = cfg.robot, cfg.planner.gravity
     mu = cfg.ground.mu_design
     a_com = st[sw_k, 2, :]
     f_t = r.m_pend * a_com + r.m_leg * acc[sw_leg, sw_k, :2]
     normal = sw_t_fcri / (mu * sole_mean_radius(r.sole))
     m = sw_k.size
-    com = np.column_stack([st[sw_k, 0, 0], st[sw_k, 0, 1], np.full(m, r.com_height)])
-    com_acc = np.column_stack([a_com, np.zeros(m)])
-    zmp = zmp_of_point_masses(
-        [r.m_pend, r.m_leg, r.m_leg],
-        [com, pos[0, sw_k], pos[1, sw_k]],
-        [com_acc, acc[0, sw_k], acc[1, sw_k]],
-        g,
-    )
+    if zmp_ref is not None:
+        zmp = zmp_ref[sw_k]
+    else:
+        com = np.column_stack([st[sw_k, 0, 0], st[sw_k, 0, 1], np.full(m, r.com_height)])
+        com_acc = np.column_stack([a_com, np.zeros(m)])
+        zmp = zmp_of_point_masses(
+            [r.m_pend, r.m_leg, r.m_leg],
+            [com, pos[0, sw_k], pos[1, sw_k]],
+            [com_acc, acc[0, sw_k], acc[1, sw_k]],
+            g,
+        )
     try:
         rho = coupled_yaw_ratio(_sole_quadrature(r.sole), f_t / (mu * normal)[:, None], zmp - sw_o)
     except ConfigError:  # a CoP off the support sole: no linear pressure has it
-        j = int(np.argmax(np.abs(zmp - sw_o).max(axis=1)))
+        d = np.abs(zmp - sw_o) / np.array([r.sole.length / 2, r.sole.width / 2])
+        j, ax = np.unravel_index(int(np.argmax(d)), d.shape)
         raise InfeasibleGait(
-            "ZMP (limit surface): the planned three-mass ZMP leaves the support sole",
-            float(np.abs(zmp - sw_o)[j].max()),
-            float(max(r.sole.length, r.sole.width) / 2),
+            f"ZMP (limit surface): the planned ZMP {'xy'[ax]} leaves the support sole",
+            float(abs(zmp - sw_o)[j, ax]),
+            float((r.sole.length, r.sole.width)[ax] / 2),
             "m",
-            "no pressure on the sole has that centre",
+            "no pressure on the sole has that centre (from the support ankle)",
         ) from None
     # ρ ≤ 0: a tangential force off the CoP that needs a yaw moment of its own (no moment
     # range about the ankle contains 0); kept at 1e-9 so the plan's ratios stay finite
@@ -582,7 +588,17 @@ def _three_mass_stage(
             # the margin must cover both changes: |ΔM_z^pend| + |ΔT| < tol
             t_lim_prev, t_lim = (
                 t_lim,
-                _coupled_limit(cfg, st, pos, acc, sw_k, sw_o, sw_leg, sw_t_fcri),
+                _coupled_limit(
+                    cfg,
+                    st,
+                    pos,
+                    acc,
+                    sw_k,
+                    sw_o,
+                    sw_leg,
+                    sw_t_fcri,
+                    None if offset is None else zmp_ref,
+                ),
             )
             base = sw_t_fcri if t_lim_prev is None else t_lim_prev
             change += float(np.max(np.abs(t_lim - base)))
