@@ -26,6 +26,7 @@ try:
 except ImportError:  # package not installed: use the source tree
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
     from antislip.sim import contact
+from antislip.sim.breakaway import build_foot  # noqa: E402
 
 # ----------------------------------------------------------------- named tolerances
 YAW_TOL = 0.05  # yaw breakaway within 5 % of mu N rbar (Eq. 12 of Zhao & Gao 2019)
@@ -55,7 +56,13 @@ LOADS_MU = [(300.0, 0.5), (300.0, 0.75), (700.0, 0.5), (700.0, 0.75)]
 def build_foot_scene(
     load_n: float, mu: float, *, design_load_n: float | None = None, naive_box: bool = False
 ) -> tuple[mujoco.MjModel, mujoco.MjData, np.ndarray]:
-    """Floor + a free foot of mass load_n / g; returns the settled (model, data, pad ids)."""
+    """Floor + a free foot of mass load_n / g; returns the settled (model, data, pad ids).
+
+    The pad sole is :func:`antislip.sim.breakaway.build_foot`'s; ``naive_box`` builds the same
+    foot without pads, standing on its box (the rigid-box baseline)."""
+    if not naive_box:
+        scene = build_foot(load_n, mu, design_load_n=design_load_n, settle_s=SETTLE_S)
+        return scene.model, scene.data, contact.pad_geom_ids(scene.model)
     spec = mujoco.MjSpec()
     contact.configure_contact_options(spec)
     contact.add_floor(spec, mu)
@@ -79,22 +86,11 @@ def build_foot_scene(
         mass * (SOLE_LENGTH**2 + h2) / 12,
         mass * (SOLE_LENGTH**2 + SOLE_WIDTH**2) / 12,
     ]
-    if not naive_box:
-        contact.add_sole_pads(
-            spec,
-            foot,
-            sole_length=SOLE_LENGTH,
-            sole_width=SOLE_WIDTH,
-            sole_z=SOLE_Z,
-            foot_load_n=design_load_n or load_n,
-            mu=mu,
-        )
     model = spec.compile()
     data = mujoco.MjData(model)
     for _ in range(int(SETTLE_S / model.opt.timestep)):
         mujoco.mj_step(model, data)
-    ids = np.array([1]) if naive_box else contact.pad_geom_ids(model)
-    return model, data, ids
+    return model, data, np.array([1])
 
 
 def _yaw(data: mujoco.MjData, bid: int) -> float:
