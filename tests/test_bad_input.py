@@ -40,7 +40,7 @@ FIELDS = dict(LEAVES)
 
 #: Words YAML reads as booleans or null, which would be valid for some keys.
 _WORDS = st.text(alphabet="abcdgkmqrz", min_size=1, max_size=6).map(lambda s: "q" + s)
-_NUMBER_RULES = {"positive", "nonneg", "fraction01", "fraction_open"}
+_NUMBER_RULES = {"positive", "nonneg", "fraction01", "fraction_open", "number"}
 
 
 def _bad_number(f: dataclasses.Field, integer: bool = False) -> st.SearchStrategy:
@@ -61,8 +61,10 @@ def _bad_number(f: dataclasses.Field, integer: bool = False) -> st.SearchStrateg
             if integer
             else st.floats(hi * 1.001 + 1e-9, hi * 1e12 + 1.0)
         )
-    if lo is not None and not integer:
+    if lo is not None and lo > 0 and not integer:
         bad.append(st.floats(lo * 1e-6, lo * 0.999))
+    if lo is not None and lo < 0 and not integer:  # a signed number below its bound
+        bad.append(st.floats(lo * 1e12 - 1.0, lo * 1.001))
     if integer:
         bad.append(st.floats(0.1, 0.9))  # not a whole number
     return st.one_of(bad)

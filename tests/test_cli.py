@@ -134,3 +134,34 @@ def test_limits_reports_both_friction_models(capsys):
     # the compensated default walk: the coupled limit fits the same (floor-bound) cycle
     assert d["step_cycle_min_limit_surface_s"] == pytest.approx(d["step_cycle_min_s"])
     # (the uncompensated walk's coupled minimum, 0.79 s against 0.5667 s: tests/test_planner.py)
+
+
+TURN = ["--set", "gait.turn_per_step=0.3", "--set", "gait.step_width=0.25"]
+
+
+def test_limits_reports_the_fastest_turning_rate(capsys):
+    """|θ| over the minimum slip-free cycle of that turn, in deg/s; 0 for a straight walk."""
+    assert main(["limits", "--json", *TURN, "--set", "gait.step_length=0"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["turn_per_step_rad"] == 0.3
+    assert d["turn_rate_max_deg_s"] == pytest.approx(np.degrees(0.3) / d["step_cycle_min_s"])
+    assert d["speed_max_kmh"] == 0.0
+    assert main(["limits", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["turn_rate_max_deg_s"] == 0.0
+
+
+def test_turning_study_writes_its_table(tmp_path, capsys, monkeypatch):
+    """One short walk at the fastest rate; a straight walk is refused in one line."""
+    out = tmp_path / "t"
+    argv = ["turning", "--out", str(out), "--quiet", "--strides", "1", "--factors", "1",
+            *TURN, "--set", "gait.step_length=0", "--set", "planner.t_end_stand=0.2"]  # fmt: skip
+    assert main(argv) == 0
+    text = (out / "turning.md").read_text()
+    assert "in place" in text and "completed" in text
+    rows = json.loads((out / "turning.json").read_text())["rows"]
+    assert rows[0]["rate_factor"] == 1.0 and rows[0]["plan_mz_ratio_max"] <= 1.0
+    capsys.readouterr()
+    assert main(["turning", "--out", str(tmp_path / "s"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "gait.turn_per_step" in err
+    assert not (tmp_path / "s").exists()

@@ -582,3 +582,12 @@ def test_link_motions_equal_pinocchio_forward_kinematics(name):
     for a, b in zip(fast, ref, strict=True):
         np.testing.assert_allclose(a.c, b.c, atol=1e-12)
         np.testing.assert_allclose(a.R, b.R, atol=1e-12)
+
+
+def test_turning_a_described_robot_is_refused_by_name():
+    """Turning needs the Table 1 robot for now (the described IK takes no yaw): one line."""
+    from antislip import ConfigError
+
+    with pytest.raises(ConfigError, match="gait.turn_per_step") as ei:
+        load_config(EXAMPLES / "g1.yaml", {"gait.turn_per_step": 0.2})
+    assert "\n" not in str(ei.value)

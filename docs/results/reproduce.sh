@@ -107,6 +107,15 @@ for fm in moment_only limit_surface; do
     rm -r "$R/friction_model/sim_${fm}_$n"
   done
 done
+# turning (gait.turn_per_step): slip against the turning rate on a 1 m radius and in place,
+# stabilized, 20 strides, multibody planning; in place again with 300 N*m hip-yaw actuators
+T="--set gait.turn_per_step=0.3 --set gait.step_width=0.25 --set planner.model=multibody"
+antislip turning $T --set gait.step_length=0.3 --out "$R/turning/arc_1m" --quiet
+antislip turning $T --set gait.step_length=0 --out "$R/turning/in_place" --quiet
+antislip turning $T --set gait.step_length=0 --set robot.actuators.torque_limit_nm.hip_yaw=300 \
+  --out "$R/turning/in_place_hip_yaw_300" --quiet
+antislip limits --json $T --set gait.step_length=0.3 > "$R/turning/limits_arc_1m.json"
+antislip limits --json $T --set gait.step_length=0 > "$R/turning/limits_in_place.json"
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import warnings
@@ -75,6 +76,9 @@ def cmd_limits(args: argparse.Namespace) -> int:
     d["speed_max_kmh"] = found.speed_kmh
     d["model"] = cfg.planner.model
     d["friction_model"] = cfg.planner.friction_model
+    # the fastest slip-free turning rate of this turn: |θ| over its minimum cycle
+    d["turn_per_step_rad"] = cfg.gait.turn_per_step
+    d["turn_rate_max_deg_s"] = math.degrees(abs(cfg.gait.turn_per_step)) / found.cycle_s
     for fm in ("moment_only", "limit_surface"):  # both yaw limits' minimum cycles
         if fm == cfg.planner.friction_model:
             d[f"step_cycle_min_{fm}_s"], d[f"speed_max_{fm}_kmh"] = found.cycle_s, found.speed_kmh
@@ -395,6 +399,25 @@ def cmd_pushes(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_turning(args: argparse.Namespace) -> int:
+    from .turning import turn_study, turning_markdown
+
+    cfg = _load(args)
+    _at_least_one(args, "strides")
+    cfg = cfg.with_overrides({"gait.steps": args.strides})
+    factors = _floats("--factors", args.factors)
+    from tqdm import tqdm
+
+    bar = tqdm(desc="turning", total=len(factors), unit="walk", leave=False, disable=args.quiet)
+    try:
+        rows = turn_study(cfg, factors, out_dir=args.out, progress=lambda f: bar.update(1))
+    finally:
+        bar.close()
+    print(turning_markdown(rows), end="")
+    print(f"wrote {Path(args.out)}/turning.md and turning.json")
+    return 0
+
+
 def _floats(key: str, value: str) -> list[float]:
     try:
         out = [float(v) for v in value.split(",") if v.strip()]
@@ -659,6 +682,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_limit_surface)
+
+    p = sub.add_parser(
+        "turning", help="foot slip against the turning rate, up to 1.3x the fastest slip-free"
+    )
+    _add_config_args(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--strides", type=int, default=20, help="strides per walk (default 20)")
+    p.add_argument(
+        "--factors",
+        default="0.5,1,1.3,1.6,2",
+        help="rates as multiples of the fastest slip-free (default 0.5,1,1.3,1.6,2)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_turning)
 
     p = sub.add_parser("fastest", help="fastest slip-free gait of the configured robot")
     _add_config_args(p)

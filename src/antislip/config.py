@@ -313,9 +313,15 @@ class GaitConfig:
     whose forward braking lasts until touch-down.
     ``cycle: min`` resolves to the slip-free minimum of the friction swing; a quartic swing
     (Cases 3-4) with ``min`` uses that same cycle, so the cases compare at one speed.
+
+    Turning (:mod:`antislip.yaw`, beyond the paper): ``turn_per_step`` (rad, signed, + to the
+    left) turns each foothold by that much from the last, so the walk follows an arc of radius
+    ``step_length / turn_per_step``; ``step_length: 0`` turns in place. ``foot_clearance``: the
+    least gap between the soles, m, at every sample of every swing (the swing sole's outline
+    against the support sole's, in the floor plane).
     """
 
-    step_length: float = _rule("positive", default=0.44, lo=0.001, hi=2.0, unit='m')
+    step_length: float = _rule("nonneg", default=0.44, lo=0.0, hi=2.0, unit='m')
     step_width: float = _rule("positive", default=0.172, lo=0.02, hi=1.0, unit='m')
     steps: int = _rule("positive_int", default=6, hi=STEPS_MAX)
     cycle: float | Literal["min"] = _rule("cycle", default="min", hi=10.0, unit='s')
@@ -328,6 +334,8 @@ class GaitConfig:
     closing_step: bool = _rule("bool", default=True)
     landing_time: float = _rule("nonneg", default=0.04, hi=1.0, unit='s')
     landing_clearance: float = _rule("nonneg", default=0.003, hi=0.1, unit='m')
+    turn_per_step: float = _rule("number", default=0.0, lo=-0.6, hi=0.6, unit='rad')
+    foot_clearance: float = _rule("nonneg", default=0.01, hi=0.2, unit='m')
 
 
 @dataclass(frozen=True)
@@ -731,6 +739,8 @@ def _check_rule(key: str, f: dataclasses.Field, v: Any) -> Any:
         if x <= 0:
             raise ConfigError(key, v, "must be > 0")
         return x
+    if rule == "number":
+        return _check_number(key, v)
     if rule == "nonneg":
         x = _check_number(key, v)
         if x < 0:
@@ -1048,6 +1058,23 @@ def _check_consistency(cfg: Config) -> None:
     if r.sole.polygon is None and (r.sole.length <= 0 or r.sole.width <= 0):
         raise ConfigError("robot.sole", r.sole, "needs a length and width")
     ga = cfg.gait
+    if ga.step_length == 0 and ga.turn_per_step == 0:
+        raise ConfigError(
+            "gait.step_length", 0.0, "must be > 0 unless gait.turn_per_step turns in place"
+        )
+    if ga.turn_per_step != 0 and r.description is not None:
+        raise ConfigError(
+            "gait.turn_per_step",
+            ga.turn_per_step,
+            "turning needs the Table 1 robot for now (a described robot's leg IK and link "
+            "motions take no trunk or foot yaw yet); set it to 0 with robot.description",
+        )
+    if ga.turn_per_step != 0 and cfg.sim.step_adjustment:
+        raise ConfigError(
+            "sim.step_adjustment",
+            True,
+            "replanning supports straight walks only; set it false with gait.turn_per_step",
+        )
     if ga.landing_time > 0:
         if ga.landing_clearance <= 0:
             raise ConfigError(

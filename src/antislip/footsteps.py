@@ -8,6 +8,11 @@ trailing foot alongside the leading one (travel S). Each swing lasts the single-
 T(1 − r); the double support between swings lasts T·r. The walk ends with a long final double
 support (``t_final_ds``), the ZMP moving to the midpoint of the last two footholds, then stands
 for ``t_end_stand``. Phase durations are rounded to whole samples.
+
+Turning (``turn_per_step`` θ ≠ 0, beyond the paper): the walk's centre line is an arc of radius
+R = S/θ. After swing i the centre is c_i = (R sin iθ, R (1 − cos iθ)) with heading ψ_i = iθ
+(the turn's centre at (0, R)), and each foothold is c_i + R_z(ψ_i) (0, ±w/2) with yaw ψ_i, so
+the arc length between centres is S; with S = 0 the robot turns in place about the origin.
 """
 
 from __future__ import annotations
@@ -16,7 +21,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Swing", "Timeline", "build_timeline", "move_footholds", "LEFT", "RIGHT", "DOUBLE"]
+__all__ = [
+    "Swing",
+    "Timeline",
+    "build_timeline",
+    "foothold_pose",
+    "move_footholds",
+    "LEFT",
+    "RIGHT",
+    "DOUBLE",
+]
 
 DOUBLE, LEFT, RIGHT = 0, 1, 2  # values of the ``support`` array
 
@@ -31,6 +45,8 @@ class Swing:
         n: number of sample intervals of the swing.
         p_from, p_to: (3,) ankle position at lift-off and touch-down, m.
         p_support: (3,) support ankle position, m.
+        yaw_from, yaw_to, yaw_support: the swing foot's yaw at lift-off and touch-down and the
+            support foot's, rad (0 on a straight walk).
     """
 
     leg: int
@@ -39,6 +55,19 @@ class Swing:
     p_from: np.ndarray
     p_to: np.ndarray
     p_support: np.ndarray
+    yaw_from: float = 0.0
+    yaw_to: float = 0.0
+    yaw_support: float = 0.0
+
+    @property
+    def turns(self) -> bool:
+        """Whether the swing turns or moves sideways (not the paper's straight swing)."""
+        return self.yaw_to != self.yaw_from or self.p_to[1] != self.p_from[1]
+
+    @property
+    def chord(self) -> float:
+        """Length of the swing ankle's straight path in the floor plane, m."""
+        return float(np.hypot(self.p_to[0] - self.p_from[0], self.p_to[1] - self.p_from[1]))
 
     @property
     def distance(self) -> float:
@@ -64,6 +93,8 @@ class Timeline:
             (each foot holds its last foothold; swings are filled in by the planner), m.
         zmp_knots: (K, 3) rows (t, x, y) of the piecewise-linear ZMP reference, s and m.
         t_ss: single-support duration actually used, s. t_ds: double support, s.
+        yaw_static: (2, N) feet's yaw tracks like ``p_world_ankle_static``, rad; ``None`` on a
+            straight walk.
     """
 
     t: np.ndarray
@@ -74,6 +105,24 @@ class Timeline:
     zmp_knots: np.ndarray
     t_ss: float
     t_ds: float
+    yaw_static: np.ndarray | None = None
+
+    @property
+    def turns(self) -> bool:
+        """Whether any swing turns (``gait.turn_per_step`` ≠ 0)."""
+        return self.yaw_static is not None
+
+
+def foothold_pose(i: int, leg: int, step_length: float, step_width: float, turn: float):
+    """Position (x, y) and yaw of foothold i (the centre after i steps) of ``leg`` (0 left),
+    on the arc of radius S/θ (module docstring), m and rad."""
+    psi = i * turn
+    side = 0.5 * step_width if leg == 0 else -0.5 * step_width
+    if turn == 0.0:
+        return i * step_length, side, 0.0
+    rad = step_length / turn
+    cx, cy = rad * np.sin(psi), rad * (1.0 - np.cos(psi))
+    return float(cx - side * np.sin(psi)), float(cy + side * np.cos(psi)), float(psi)
 
 
 def build_timeline(
@@ -90,6 +139,7 @@ def build_timeline(
     t_final_ds: float,
     t_end_stand: float,
     closing_step: bool = True,
+    turn_per_step: float = 0.0,
 ) -> Timeline:
     """Footholds, support phases and ZMP knots of a straight walk (see module docstring)."""
     n_ss = max(int(round(cycle * (1 - double_support_ratio) / dt)), 1)
@@ -100,6 +150,7 @@ def build_timeline(
     n_end = int(round(t_end_stand / dt))
     half_w = step_width / 2
     feet = np.array([[0.0, half_w, ankle_height], [0.0, -half_w, ankle_height]])
+    yaws = [0.0, 0.0]
     knots = [(0.0, 0.0, 0.0), (n_stand * dt, 0.0, 0.0)]
     k = n_stand + n_shift
     knots.append((k * dt, feet[0, 0], feet[0, 1]))
@@ -111,8 +162,16 @@ def build_timeline(
         leg = 1 if i % 2 == 1 else 0  # right first
         sup = 1 - leg
         p_from = feet[leg].copy()
-        p_to = np.array([min(i, steps) * step_length, feet[leg, 1], ankle_height])
-        swings.append(Swing(leg, k, n_ss, p_from, p_to, feet[sup].copy()))
+        if turn_per_step == 0.0:
+            p_to = np.array([min(i, steps) * step_length, feet[leg, 1], ankle_height])
+            swings.append(Swing(leg, k, n_ss, p_from, p_to, feet[sup].copy()))
+        else:
+            x, y, yaw = foothold_pose(min(i, steps), leg, step_length, step_width, turn_per_step)
+            p_to = np.array([x, y, ankle_height])
+            swings.append(
+                Swing(leg, k, n_ss, p_from, p_to, feet[sup].copy(), yaws[leg], yaw, yaws[sup])
+            )
+            yaws[leg] = yaw
         segments.append((k, k + n_ss, LEFT if sup == 0 else RIGHT))
         knots.append(((k + n_ss) * dt, 0.0, 0.0))  # the support foot (_knot_xy below)
         feet[leg] = p_to
@@ -146,7 +205,18 @@ def build_timeline(
         zmp_knots=knots_a,
         t_ss=n_ss * dt,
         t_ds=n_ds * dt,
+        yaw_static=None if turn_per_step == 0.0 else _static_yaw(swings, n),
     )
+
+
+def _static_yaw(swings, n: int) -> np.ndarray:
+    """(2, n) feet's yaw assuming they turn only in swings (as :func:`_static_tracks`), rad."""
+    yaw = np.zeros((2, n))
+    for leg in (0, 1):
+        lands = [sw for sw in swings if sw.leg == leg]
+        for sw, nxt in zip(lands, lands[1:] + [None]):
+            yaw[leg, sw.k0 + sw.n : None if nxt is None else nxt.k0 + nxt.n] = sw.yaw_to
+    return yaw
 
 
 def _knot_xy(swings) -> np.ndarray:
@@ -193,7 +263,17 @@ def move_footholds(tl: Timeline, first: int, p_world_xy: np.ndarray) -> Timeline
         else:
             p_to = sw.p_to
         swings.append(
-            Swing(sw.leg, sw.k0, sw.n, feet[sw.leg].copy(), p_to, feet[1 - sw.leg].copy())
+            Swing(
+                sw.leg,
+                sw.k0,
+                sw.n,
+                feet[sw.leg].copy(),
+                p_to,
+                feet[1 - sw.leg].copy(),
+                sw.yaw_from,
+                sw.yaw_to,
+                sw.yaw_support,
+            )
         )
         feet[sw.leg] = p_to
     knots = tl.zmp_knots.copy()
@@ -207,4 +287,5 @@ def move_footholds(tl: Timeline, first: int, p_world_xy: np.ndarray) -> Timeline
         zmp_knots=knots,
         t_ss=tl.t_ss,
         t_ds=tl.t_ds,
+        yaw_static=tl.yaw_static,
     )

@@ -14,6 +14,10 @@ it sample by sample.
 With a landing phase (``gait.landing_time`` > 0, :mod:`antislip.swing`) the forward motion has
 T_swg − T_land: the minimum single support is T_min of the forward motion plus T_land (in whole
 samples), and the cycle grows by T_land / (1 − r_ds).
+
+Turning (``gait.turn_per_step`` ≠ 0, :mod:`antislip.yaw`): the swing of the largest moment
+factor |K| sets the bound, with m_swg|Δy| D replaced by |K| (T_min = 2 √(|K| / T_fcri) flat),
+and its lift phase (as long as the landing phase) adds to the single support.
 """
 
 from __future__ import annotations
@@ -77,6 +81,34 @@ class GaitLimits:
         return asdict(self)
 
 
+def _turning_lever(cfg: Config) -> tuple[float, float]:
+    """(Δy equivalent k / m_swg, chord L) of the turning walk's swing with the largest |K|
+    (:func:`antislip.yaw.lever`): its closed-form minimum time is the walk's."""
+    from .footsteps import build_timeline
+    from .yaw import lever, yaw_inertias
+
+    r, gait = cfg.robot, cfg.gait
+    tl = build_timeline(
+        step_length=gait.step_length,
+        step_width=gait.step_width,
+        steps=gait.steps,
+        cycle=1.0,
+        double_support_ratio=0.5,
+        ankle_height=r.geometry.ankle_height,
+        dt=0.05,
+        t_stand=0.1,
+        t_start_shift=0.1,
+        t_final_ds=0.1,
+        t_end_stand=0.0,
+        closing_step=gait.closing_step,
+        turn_per_step=gait.turn_per_step,
+    )
+    inertia = yaw_inertias(r)
+    levers = [lever(sw, r.m_leg, *inertia) for sw in tl.swings]
+    _, k, length = max(levers, key=lambda v: v[1] * v[2])
+    return k / r.m_leg, length
+
+
 @functools.lru_cache(maxsize=256)
 def gait_limits(cfg: Config) -> GaitLimits:
     """Compute the yaw-friction limits of ``cfg`` (M_z^pend = 0; cached per config)."""
@@ -85,6 +117,8 @@ def gait_limits(cfg: Config) -> GaitLimits:
     m_leg = r.m_leg
     dy = gait.step_width
     travel = 2.0 * gait.step_length if gait.steps > 1 else gait.step_length
+    if gait.turn_per_step != 0.0:  # the turning swing of the largest |K| (antislip.yaw)
+        dy, travel = _turning_lever(cfg)
     tf0 = float(t_fcri(cfg.ground.mu_design, r.m_pend, m_leg, m_leg, 0.0, rbar, g))
     acc = tf0 / (m_leg * abs(dy))
     t_flat = min_swing_time_constant(travel, acc)
@@ -101,8 +135,10 @@ def gait_limits(cfg: Config) -> GaitLimits:
         t_min = min_swing_time(bounds, travel, cfg.planner.dt / 4, t_flat)
     else:
         t_min = t_flat
-    t_min += t_land
-    t_flat += t_land
+    # a turning swing also lifts straight up first, as long as it lands (antislip.swing)
+    t_lift = t_land if gait.turn_per_step != 0.0 else 0.0
+    t_min += t_land + t_lift
+    t_flat += t_land + t_lift
     ds = gait.double_support_ratio
     return GaitLimits(
         rbar_m=rbar,

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Config
-from .kinematics import leg_fk
+from .kinematics import leg_fk, rot_z
 
 __all__ = ["Link", "LinkMotion", "robot_links", "link_motion", "WholeBody", "whole_body"]
 
@@ -78,18 +78,24 @@ class LinkMotion:
     R: np.ndarray
 
 
-def link_motion(cfg: Config, pelvis: np.ndarray, q: np.ndarray) -> list[LinkMotion]:
+def link_motion(
+    cfg: Config, pelvis: np.ndarray, q: np.ndarray, trunk_yaw: np.ndarray | None = None
+) -> list[LinkMotion]:
     """The links' mass centres and orientations along the motion: the Table 1 robot's seven
-    links, or a described robot's bodies (:func:`antislip.robot_model.link_motions`)."""
+    links, or a described robot's bodies (:func:`antislip.robot_model.link_motions`).
+    ``trunk_yaw`` (N,), rad: the trunk's yaw on a turning walk (the Table 1 robot)."""
     if cfg.robot.description is not None:
         from .robot_model import link_motions
 
         return link_motions(cfg.robot, pelvis, q)
-    return _table1_link_motion(cfg, pelvis, q)
+    return _table1_link_motion(cfg, pelvis, q, trunk_yaw)
 
 
-def _table1_link_motion(cfg: Config, pelvis: np.ndarray, q: np.ndarray) -> list[LinkMotion]:
-    """Place every link from the pelvis trajectory (upright trunk) and the joint angles.
+def _table1_link_motion(
+    cfg: Config, pelvis: np.ndarray, q: np.ndarray, trunk_yaw: np.ndarray | None = None
+) -> list[LinkMotion]:
+    """Place every link from the pelvis trajectory (upright trunk, turned by ``trunk_yaw``)
+    and the joint angles.
 
     Args:
         cfg: resolved config.
@@ -99,11 +105,16 @@ def _table1_link_motion(cfg: Config, pelvis: np.ndarray, q: np.ndarray) -> list[
     g = cfg.robot.geometry
     links = robot_links(cfg)
     n = pelvis.shape[0]
-    eye = np.broadcast_to(np.eye(3), (n, 3, 3))
-    out = [LinkMotion(links["trunk"], pelvis + links["trunk"].com, eye)]
+    if trunk_yaw is None:
+        eye = np.broadcast_to(np.eye(3), (n, 3, 3))
+        out = [LinkMotion(links["trunk"], pelvis + links["trunk"].com, eye)]
+        R_p = np.eye(3)
+    else:
+        R_p = rot_z(trunk_yaw)
+        out = [LinkMotion(links["trunk"], pelvis + R_p @ links["trunk"].com, R_p)]
     for leg, (side, sign) in enumerate((("left", 1.0), ("right", -1.0))):
-        hip = pelvis + np.array([0.0, sign * g.hip_width / 2, 0.0])
-        fk = leg_fk(q[:, 6 * leg : 6 * leg + 6], hip, np.eye(3), g.thigh_length, g.shank_length)
+        hip = pelvis + R_p @ np.array([0.0, sign * g.hip_width / 2, 0.0])
+        fk = leg_fk(q[:, 6 * leg : 6 * leg + 6], hip, R_p, g.thigh_length, g.shank_length)
         for part, origin, R in (
             ("thigh", hip, fk["R_world_thigh"]),
             ("shank", fk["p_world_knee"], fk["R_world_shank"]),
@@ -177,10 +188,17 @@ class WholeBody:
         return m0 - np.cross(P, f)
 
 
-def whole_body(cfg: Config, pelvis: np.ndarray, q: np.ndarray, dt: float) -> WholeBody:
-    """Multibody ZMP and floor wrench of a joint motion (see module docstring)."""
+def whole_body(
+    cfg: Config,
+    pelvis: np.ndarray,
+    q: np.ndarray,
+    dt: float,
+    trunk_yaw: np.ndarray | None = None,
+) -> WholeBody:
+    """Multibody ZMP and floor wrench of a joint motion (see module docstring); ``trunk_yaw``
+    (N,), rad, turns the trunk (a turning walk)."""
     gvec = np.array([0.0, 0.0, cfg.planner.gravity])
-    motions = link_motion(cfg, pelvis, q)
+    motions = link_motion(cfg, pelvis, q, trunk_yaw)
     F = np.zeros_like(pelvis)
     M0 = np.zeros_like(pelvis)
     lf, lm = {}, {}

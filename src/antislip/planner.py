@@ -30,19 +30,21 @@ from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Timeline, build_timeline
 from .friction import t_fcri as t_fcri_fn
 from .io import write_json, write_npz
-from .kinematics import JOINT_NAMES, leg_ik, range_violation
+from .kinematics import JOINT_NAMES, leg_ik, range_violation, rot_z
 from .limit_surface import SoleQuadrature, coupled_yaw_ratio, sole_quadrature
-from .limits import GaitLimits, gait_limits, sole_mean_radius
+from .limits import GaitLimits, gait_limits, sole_mean_radius, sole_polygon
 from .lipm import cart_table_zmp, mz_pend
 from .preview import _closed_loop, _feedforward_rows, preview_gains, preview_track
 from .provenance import provenance
 from .swing import (
     bang_coast_bang_rows,
     landing_samples,
+    lift_samples,
     quartic_x,
     swing_z,
 )
 from .three_mass import point_mass_yaw_moment, zmp_of_point_masses
+from .yaw import check_clearance, lever, yaw_inertias, yaw_tracks
 from .zmp import _leg_factors, compensated_pendulum_zmp, reference_zmp
 
 __all__ = [
@@ -130,6 +132,8 @@ class GaitPlan:
         case: paper case number or None.
         config: the resolved configuration used (cycle resolved when it was ``min``).
         summary: scalar diagnostics (see :func:`plan`).
+        yaw, yaw_acc: (N, 3) yaw of the left foot, the right foot and the trunk, rad, and its
+            acceleration, rad/s² (:mod:`antislip.yaw`); ``None`` on a straight walk (all 0).
     """
 
     t: np.ndarray
@@ -158,6 +162,8 @@ class GaitPlan:
     summary: dict[str, Any] = field(default_factory=dict)
     zmp_three_mass: np.ndarray | None = None
     mz_three_mass: np.ndarray | None = None
+    yaw: np.ndarray | None = None
+    yaw_acc: np.ndarray | None = None
 
     @property
     def dt(self) -> float:
@@ -194,6 +200,8 @@ class GaitPlan:
         """The time series as a dict of arrays (what ``plan.npz`` holds)."""
         names = SERIES
         out = {k: getattr(self, k) for k in names}
+        if self.yaw is not None:
+            out["yaw"], out["yaw_acc"] = self.yaw, self.yaw_acc
         out["joint_names"] = np.array(self.joint_names)
         return out
 
@@ -226,6 +234,7 @@ def _lift_tables(cfg: Config, tl: Timeline, rbar: float) -> dict[int, tuple]:
     landing phase of ``gait.landing_*`` at the end (:func:`antislip.swing.swing_z`)."""
     r, g, ga = cfg.robot, cfg.planner.gravity, cfg.gait
     n_land = landing_samples(ga.landing_time, tl.dt)
+    n_lift = lift_samples(ga.landing_time, tl.dt, tl.turns)
     out = {}
     for sw in tl.swings:
         if sw.n not in out:
@@ -235,6 +244,7 @@ def _lift_tables(cfg: Config, tl: Timeline, rbar: float) -> dict[int, tuple]:
                 tl.dt,
                 n_land=n_land,
                 clearance_m=ga.landing_clearance,
+                n_lift=n_lift,
             )
             tf = t_fcri_fn(cfg.ground.mu_design, r.m_pend, r.m_leg, r.m_leg, zdd, rbar, g)
             out[sw.n] = (z, zdd, tf)
@@ -252,6 +262,7 @@ def _swing_tracks(
     into: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     groups: list[tuple] | None = None,
     t_limit: list[np.ndarray] | None = None,
+    profiles: list[tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
     """Ankle positions and accelerations (2, N, 3) with every swing filled in; T_fcri (N,).
 
@@ -266,11 +277,15 @@ def _swing_tracks(
     depend on M_z^pend); the values are those of a fresh call. ``groups``: what
     :func:`_swing_groups` returned for the same arguments (computed when not given).
     ``t_limit``: per swing, the yaw limit (n + 1,) to plan against instead of Eq. 11's T_fcri
-    (``planner.friction_model: limit_surface``), N*m.
+    (``planner.friction_model: limit_surface``), N*m. ``profiles``: per swing, a given
+    motion along its path (s, s̈) on its first n − n_land intervals, each (n − n_land + 1,),
+    played instead of solving the swing (:func:`antislip.turning.overdriven`: a swing's timing
+    kept for a larger turn; the friction limit is then not enforced).
     """
     scale = scale or [1.0] * len(tl.swings)
     dt = tl.dt
     n_land = landing_samples(cfg.gait.landing_time, dt)
+    n_lift = lift_samples(cfg.gait.landing_time, dt, tl.turns)
     if into is None:
         pos = tl.p_world_ankle_static.copy()
         acc = np.zeros_like(pos)
@@ -278,23 +293,34 @@ def _swing_tracks(
     else:
         pos, acc, tf_all = into
     info: list[dict[str, float]] = [{} for _ in tl.swings]
-    if cfg.gait.swing_x == "friction":
+    if profiles is not None:
+        for i, sw in enumerate(tl.swings):
+            length = sw.chord if sw.turns else sw.distance
+            u, udd = profiles[i]
+            phases = (n_lift, n_land)
+            _write_swing(sw, lifts, phases, pos, acc, tf_all, u * length, udd * length, into)
+            info[i] = {"t_ac_s": float("nan"), "t_de_s": float("nan")}
+    elif cfg.gait.swing_x == "friction":
         for grp in groups or _swing_groups(cfg, tl, lifts, margin_nm, scale):
             idx, n, n_x, tf, sgn, k, sc, dist = grp
-            mz = np.array([mz_pend_swings[i][:n_x] for i in idx])
+            sl = slice(n_lift, n_lift + n_x)  # the samples of the forward motion
+            mz = np.array([mz_pend_swings[i][sl] for i in idx])
             if t_limit is not None:
-                tf = np.array([t_limit[i][:n_x] for i in idx]) - margin_nm
+                tf = np.array([t_limit[i][sl] for i in idx]) - margin_nm
             # acceleration_bounds for every swing of the group at once (the same arithmetic)
             x, _, a, t_ac, t_de = bang_coast_bang_rows(
                 sc * ((tf + sgn * mz) / k), sc * ((tf - sgn * mz) / k), dist, dt
             )
             for row, i in enumerate(idx):
-                _write_swing(tl.swings[i], lifts, n_land, pos, acc, tf_all, x[row], a[row], into)
+                _write_swing(
+                    tl.swings[i], lifts, (n_lift, n_land), pos, acc, tf_all, x[row], a[row], into
+                )
                 info[i] = {"t_ac_s": float(t_ac[row]), "t_de_s": float(t_de[row])}
     else:
         for i, sw in enumerate(tl.swings):
-            sx = quartic_x(sw.distance, sw.n - n_land, dt)
-            _write_swing(sw, lifts, n_land, pos, acc, tf_all, sx.x, sx.a, into)
+            length = sw.chord if sw.turns else sw.distance
+            sx = quartic_x(length, sw.n - n_land - n_lift, dt)
+            _write_swing(sw, lifts, (n_lift, n_land), pos, acc, tf_all, sx.x, sx.a, into)
             info[i] = {"t_ac_s": sx.t_ac, "t_de_s": sx.t_de}
     return pos, acc, tf_all, info
 
@@ -307,38 +333,56 @@ def _swing_groups(
     (each (m, 1)), travel (m,))."""
     r = cfg.robot
     n_land = landing_samples(cfg.gait.landing_time, tl.dt)
+    n_lift = lift_samples(cfg.gait.landing_time, tl.dt, tl.turns)
     by_n: dict[int, list[int]] = {}
     for i, sw in enumerate(tl.swings):
         by_n.setdefault(sw.n, []).append(i)
     out = []
+    inertia = yaw_inertias(r) if tl.turns else None
     for n, idx in by_n.items():
-        n_x = n - n_land
+        n_x = n - n_land - n_lift
         dy = np.array([tl.swings[i].dy for i in idx])[:, None]
+        sgn, k = np.where(dy > 0, 1.0, -1.0), r.m_leg * np.abs(dy)
+        dist = np.array([tl.swings[i].distance for i in idx])
+        for row, i in enumerate(idx):  # a turning swing: s̈ along its chord (antislip.yaw)
+            if tl.swings[i].turns:
+                sgn[row, 0], k[row, 0], dist[row] = lever(tl.swings[i], r.m_leg, *inertia)
         out.append(
             (
                 idx,
                 n,
                 n_x,
-                lifts[n][2][:n_x] - margin_nm,
-                np.where(dy > 0, 1.0, -1.0),
-                r.m_leg * np.abs(dy),
+                lifts[n][2][n_lift : n_lift + n_x] - margin_nm,
+                sgn,
+                k,
                 np.array([float(scale[i]) for i in idx])[:, None],
-                np.array([tl.swings[i].distance for i in idx]),
+                dist,
             )
         )
     return out
 
 
-def _write_swing(sw, lifts, n_land, pos, acc, tf_all, x, a, into) -> None:
-    """One swing's forward x, ẍ (its first n − n_land intervals, then the foothold's x) into
-    the tracks; on a first call (``into`` None) also its z, z̈ and T_fcri."""
+def _write_swing(sw, lifts, phases, pos, acc, tf_all, x, a, into) -> None:
+    """One swing's forward x, ẍ (its intervals n_lift to n − n_land, then the foothold's x)
+    into the tracks, ``phases`` = (n_lift, n_land); on a first call (``into`` None) also its
+    z, z̈ and T_fcri. A turning swing moves along its chord and holds its lift-off position
+    through the lift phase."""
+    n_lift, n_land = phases
     n = sw.n
     sl = slice(sw.k0, sw.k0 + n + 1)
-    slx = slice(sw.k0, sw.k0 + n - n_land + 1)
-    pos[sw.leg, sl, 0] = sw.p_to[0]  # the landing phase holds the foothold's x
-    pos[sw.leg, slx, 0] = sw.p_from[0] + x
-    acc[sw.leg, sl, 0] = 0.0
-    acc[sw.leg, slx, 0] = a
+    slx = slice(sw.k0 + n_lift, sw.k0 + n - n_land + 1)
+    if sw.turns:  # x and a along the chord (antislip.yaw): both axes
+        e = (sw.p_to[:2] - sw.p_from[:2]) / sw.chord
+        pos[sw.leg, sl, :2] = sw.p_to[:2]
+        pos[sw.leg, sw.k0 : sw.k0 + n_lift, :2] = sw.p_from[:2]
+        pos[sw.leg, slx, :2] = sw.p_from[:2] + x[:, None] * e
+        acc[sw.leg, sl, :2] = 0.0
+        acc[sw.leg, slx, :2] = a[:, None] * e
+    else:
+        pos[sw.leg, sl, 0] = sw.p_to[0]  # the landing phase holds the foothold's x
+        pos[sw.leg, slx, 0] = sw.p_from[0] + x
+        acc[sw.leg, sl, 0] = 0.0
+        acc[sw.leg, slx, 0] = a
     if into is None:
         z, zdd, tf = lifts[n]
         pos[sw.leg, sl, 2] = sw.p_from[2] + z
@@ -346,7 +390,7 @@ def _write_swing(sw, lifts, n_land, pos, acc, tf_all, x, a, into) -> None:
         acc[sw.leg, sw.k0 + n] = 0.0
         tf_all[sw.k0 : sw.k0 + n] = tf[:-1]
     else:
-        acc[sw.leg, sw.k0 + n, 0] = 0.0
+        acc[sw.leg, sw.k0 + n, :2] = 0.0
 
 
 def _support_point(tl: Timeline, pos: np.ndarray) -> np.ndarray:
@@ -428,7 +472,9 @@ def _sole_quadrature(sole) -> SoleQuadrature:
     return sole_quadrature(sole.length, sole.width, poly)
 
 
-def _coupled_limit(cfg, st, pos, acc, sw_k, sw_o, sw_leg, sw_t_fcri, zmp_ref=None) -> np.ndarray:
+def _coupled_limit(
+    cfg, st, pos, acc, sw_k, sw_o, sw_leg, sw_t_fcri, zmp_ref=None, sw_yaw=None
+) -> np.ndarray:
     """The coupled yaw limit (``planner.friction_model: limit_surface``) at the swings' samples
     ``sw_k``, N*m: Eq. 11-12's T_fcri times :func:`antislip.limit_surface.coupled_yaw_ratio`
     of the support sole (origin at the support ankle ``sw_o``) under the tangential force
@@ -436,7 +482,8 @@ def _coupled_limit(cfg, st, pos, acc, sw_k, sw_o, sw_leg, sw_t_fcri, zmp_ref=Non
     on the planned ZMP of the motion (``st`` the preview track, ``pos``/``acc`` the legs): the
     three-mass ZMP, or, given ``zmp_ref`` (the multibody rounds, whose whole-body ZMP tracks
     the reference while the three-mass one is offset from it), the reference. f_t over μ_d N,
-    with N of Eq. 11 (= T_fcri / (μ_d r̄))."""
+    with N of Eq. 11 (= T_fcri / (μ_d r̄)). ``sw_yaw``: the support foot's yaw at each sample (a
+    turning walk): the force and the CoP are turned into its frame."""
     r, g = cfg.robot, cfg.planner.gravity
     mu = cfg.ground.mu_design
     a_com = st[sw_k, 2, :]
@@ -454,14 +501,19 @@ def _coupled_limit(cfg, st, pos, acc, sw_k, sw_o, sw_leg, sw_t_fcri, zmp_ref=Non
             [com_acc, acc[0, sw_k], acc[1, sw_k]],
             g,
         )
+    cop = zmp - sw_o
+    if sw_yaw is not None:  # world → support foot frame
+        c, s = np.cos(sw_yaw)[:, None], np.sin(sw_yaw)[:, None]
+        f_t = np.hstack([c * f_t[:, :1] + s * f_t[:, 1:], -s * f_t[:, :1] + c * f_t[:, 1:]])
+        cop = np.hstack([c * cop[:, :1] + s * cop[:, 1:], -s * cop[:, :1] + c * cop[:, 1:]])
     try:
-        rho = coupled_yaw_ratio(_sole_quadrature(r.sole), f_t / (mu * normal)[:, None], zmp - sw_o)
+        rho = coupled_yaw_ratio(_sole_quadrature(r.sole), f_t / (mu * normal)[:, None], cop)
     except ConfigError:  # a CoP off the support sole: no linear pressure has it
-        d = np.abs(zmp - sw_o) / np.array([r.sole.length / 2, r.sole.width / 2])
+        d = np.abs(cop) / np.array([r.sole.length / 2, r.sole.width / 2])
         j, ax = np.unravel_index(int(np.argmax(d)), d.shape)
         raise InfeasibleGait(
             f"ZMP (limit surface): the planned ZMP {'xy'[ax]} leaves the support sole",
-            float(abs(zmp - sw_o)[j, ax]),
+            float(abs(cop)[j, ax]),
             float((r.sole.length, r.sole.width)[ax] / 2),
             "m",
             "no pressure on the sole has that centre (from the support ankle)",
@@ -488,6 +540,7 @@ def _three_mass_stage(
     scale: list[float] | None = None,
     offset: np.ndarray | None = None,
     mz_init: list[np.ndarray] | None = None,
+    profiles: list[tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> dict[str, Any]:
     """Swing ↔ M_z^pend fixed point of Eq. 24 → compensated reference → preview control.
 
@@ -507,6 +560,8 @@ def _three_mass_stage(
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity
     friction = gait.swing_x == "friction"
+    # a turning walk's swings move in y too: every round compensates and tracks both axes
+    fast = _FAST and not tl.turns and profiles is None
     mz_sw = mz_init if mz_init is not None else [np.zeros(sw.n + 1) for sw in tl.swings]
     max_iter = pl.mpend_iterations if friction else 1
     fixed_ref = not gait.zmp_compensation  # then the reference ignores the swing
@@ -522,15 +577,20 @@ def _three_mass_stage(
     t_lim = t_lim_prev = None  # the coupled limit at the swings' samples, by round
     sw_leg = np.concatenate([np.full(sw.n + 1, sw.leg) for sw in tl.swings])
     sw_t_fcri = np.concatenate([lifts[sw.n][2] for sw in tl.swings])
+    sw_yaw = (
+        np.concatenate([np.full(sw.n + 1, sw.yaw_support) for sw in tl.swings])
+        if tl.turns
+        else None
+    )
     off_x = np.zeros(tl.t.size) if offset is None else np.ascontiguousarray(offset[:, 0])
     sc = scale or [1.0] * len(tl.swings)
     groups = _swing_groups(cfg, tl, lifts, margin, sc) if friction else None
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
         mz_all = None
-        if not (_FAST and fixed_ref and iterations == 1 and max_iter > 1 and not coupled):
+        if not (fast and fixed_ref and iterations == 1 and max_iter > 1 and not coupled):
             # (the uncompensated first round only needs the preview's M_z^pend; later rounds
             # rewrite only the swings' x and ẍ of the first round's arrays)
-            into = (pos, acc, tf_all) if _FAST and pos is not None else None
+            into = (pos, acc, tf_all) if fast and pos is not None else None
             limit = None if t_lim is None else np.split(t_lim, sw_split)
             pos, acc, tf_all, info = _swing_tracks(
                 cfg,
@@ -543,11 +603,12 @@ def _three_mass_stage(
                 into=into,
                 groups=groups,
                 t_limit=limit,
+                profiles=profiles,
             )
-        if st is None or not _FAST:
+        if st is None or not fast:
             pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
             st = preview_track(gains, pend_ref)  # (N, 4, 2)
-            if _FAST and not fixed_ref:  # the legs' factors in the later rounds' x
+            if fast and not fixed_ref:  # the legs' factors in the later rounds' x
                 factors = _leg_factors([r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g)
                 fac = np.array([[mz_f, mg_f] for mz_f, mg_f in factors])  # (2 legs, 2, N)
         elif not fixed_ref:
@@ -598,6 +659,7 @@ def _three_mass_stage(
                     sw_leg,
                     sw_t_fcri,
                     None if offset is None else zmp_ref,
+                    sw_yaw,
                 ),
             )
             base = sw_t_fcri if t_lim_prev is None else t_lim_prev
@@ -606,7 +668,9 @@ def _three_mass_stage(
             break  # the arrays of this round already satisfy the limit (margin >= change)
         mz_sw, mz_prev = np.split(mz_all, sw_split), mz_all
     if pos is None:  # converged in the skipped first round: its swing, as the plain loop's
-        pos, acc, tf_all, info = _swing_tracks(cfg, tl, mz_sw, tf_rest, lifts, margin, scale)
+        pos, acc, tf_all, info = _swing_tracks(
+            cfg, tl, mz_sw, tf_rest, lifts, margin, scale, profiles=profiles
+        )
     if coupled:  # the plan's limit: the coupled one of the motion returned
         for sw, lim in zip(tl.swings, np.split(t_lim, sw_split)):
             tf_all[sw.k0 : sw.k0 + sw.n] = lim[:-1]
@@ -661,15 +725,21 @@ def _hip_and_joints(
     geo = cfg.robot.geometry
     pelvis = com - np.array([0.0, 0.0, cfg.robot.com_height - geo.hip_height])
     q = np.empty((tl.t.size, 12))
+    # (the replanner's window carries only t: a straight walk)
+    yaw = yaw_tracks(tl, pos, np.zeros_like(pos))[0] if getattr(tl, "turns", False) else None
+    rot = None if yaw is None else rot_z(yaw)  # (3, N, 3, 3): left foot, right foot, trunk
     for leg, (sign, name) in enumerate(((1.0, "left"), (-1.0, "right"))):
-        hip = pelvis + np.array([0.0, sign * geo.hip_width / 2, 0.0])
+        if yaw is None:
+            hip = pelvis + np.array([0.0, sign * geo.hip_width / 2, 0.0])
+        else:  # the hips turn with the trunk
+            hip = pelvis + rot[2] @ np.array([0.0, sign * geo.hip_width / 2, 0.0])
         for k in range(0, tl.t.size, _IK_CHUNK):  # per sample: the chunks change no value
             c = slice(k, k + _IK_CHUNK)
             q[c, 6 * leg : 6 * leg + 6] = leg_ik(
                 hip[c],
-                np.eye(3),
+                np.eye(3) if rot is None else rot[2, c],
                 pos[leg, c],
-                np.eye(3),
+                np.eye(3) if rot is None else rot[leg, c],
                 geo.thigh_length,
                 geo.shank_length,
                 t_s=tl.t[c],
@@ -714,10 +784,16 @@ def _three_mass_yaw(cfg, tl, com, com_acc, pos, acc) -> tuple[np.ndarray, np.nda
     for sw in tl.swings:
         sl = slice(sw.k0, sw.k0 + sw.n)
         legs[sl] = point_mass_yaw_moment(sw.p_support, pos[sw.leg, sl], acc[sw.leg, sl], r.m_leg)
+    if tl.turns:  # the rotations' I ψ̈: the swing leg's and the trunk's (antislip.yaw)
+        i_trunk, i_leg = yaw_inertias(r)
+        _, yaw_acc = yaw_tracks(tl, pos, acc)
+        for sw in tl.swings:
+            sl = slice(sw.k0, sw.k0 + sw.n)
+            legs[sl] += i_leg * yaw_acc[sw.leg, sl] + i_trunk * yaw_acc[2, sl]
     return mzp + legs, mzp
 
 
-def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q):
+def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q, profiles=None):
     """Correct the plan with the whole-body model (``planner.model: multibody``).
 
     Each round computes the whole-body ZMP and support-ankle yaw moment of the current joint
@@ -741,7 +817,8 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q)
     rounds: list[dict[str, Any]] = []
     best = None
     for rnd in range(1, pl.mb_iterations + 1):
-        wb = whole_body(cfg, pelvis, q, tl.dt)
+        yaw = _yaw_of(tl, stage)
+        wb = whole_body(cfg, pelvis, q, tl.dt, None if yaw is None else yaw[2])
         err = wb.zmp - zmp_ref
         e_max = float(np.max(np.abs(err[ss])))
         mz_mb = wb.moment_about(_support_point(tl, stage["pos"]))[:, 2]
@@ -760,7 +837,7 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q)
                 "swing_bound_scale": list(scale),
             }
         )
-        ok_yaw = (not friction) or ratio <= 1.0
+        ok_yaw = (not friction) or ratio <= 1.0 or profiles is not None  # (given swings)
         if ok_yaw and (best is None or e_max < best[0]):
             best = (e_max, stage, pelvis, q, wb)
         if ok_yaw and (e_max < pl.mb_tol or not cfg.gait.zmp_compensation):
@@ -788,6 +865,7 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q)
             scale=scale,
             offset=offset,
             mz_init=stage["mz_sw"],
+            profiles=profiles,
         )
         pelvis, q = _hip_and_joints(cfg, tl, stage["com"], stage["pos"])
     if best is None:
@@ -839,13 +917,15 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
     )
 
 
-def _plan(cfg: Config) -> GaitPlan:
-    """:func:`plan` at a numeric ``gait.cycle`` (``case`` is set by :func:`plan`)."""
+def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
+    """:func:`plan` at a numeric ``gait.cycle`` (``case`` is set by :func:`plan`); ``profiles``
+    plays given swing motions (:func:`_swing_tracks`)."""
     r, gait, pl = cfg.robot, cfg.gait, cfg.planner
     g = pl.gravity
     lim = gait_limits(cfg)
     rbar = sole_mean_radius(r.sole)
-    cycle = _check_cycle(cfg, lim)
+    # given swings are played as they are, not shaped by the limit (turning.overdriven)
+    cycle = _check_cycle(cfg, lim) if profiles is None else float(cfg.gait.cycle)
     check_walk_size(cfg, cycle)  # before anything the walk's length sizes is allocated
     tl = build_timeline(
         step_length=gait.step_length,
@@ -860,6 +940,7 @@ def _plan(cfg: Config) -> GaitPlan:
         t_final_ds=pl.t_final_ds,
         t_end_stand=pl.t_end_stand,
         closing_step=gait.closing_step,
+        turn_per_step=gait.turn_per_step,
     )
     n_all = tl.t.size
     zmp_ref = reference_zmp(tl.t, tl.zmp_knots)
@@ -878,14 +959,24 @@ def _plan(cfg: Config) -> GaitPlan:
     friction = gait.swing_x == "friction"
     ss = tl.support != DOUBLE
     stage = _three_mass_stage(
-        cfg, tl, zmp_ref, gains, lifts, tf_rest, margin=pl.mpend_tol if friction else 0.0
+        cfg,
+        tl,
+        zmp_ref,
+        gains,
+        lifts,
+        tf_rest,
+        margin=pl.mpend_tol if friction else 0.0,
+        profiles=profiles,
+    )
+    gap = check_clearance(
+        tl, stage["pos"], _yaw_of(tl, stage), sole_polygon(r.sole), gait.foot_clearance
     )
     pelvis, q = _hip_and_joints(cfg, tl, stage["com"], stage["pos"])
     mb_rounds: list[dict[str, Any]] = []
     wb = None
     if pl.model == "multibody":
         stage, pelvis, q, wb, mb_rounds = _multibody_rounds(
-            cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q
+            cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q, profiles
         )
     pos, acc, tf_all, swing_info = stage["pos"], stage["acc"], stage["tf_all"], stage["info"]
     st, pend_ref, zmp_pend = stage["st"], stage["pend_ref"], stage["zmp_pend"]
@@ -896,6 +987,7 @@ def _plan(cfg: Config) -> GaitPlan:
         [r.m_pend, r.m_leg, r.m_leg], [com, pos[0], pos[1]], [com_acc, acc[0], acc[1]], g
     )
     mz_3m, mz_pend_all = _three_mass_yaw(cfg, tl, com, com_acc, pos, acc)
+    yaw, yaw_acc = yaw_tracks(tl, pos, acc) if tl.turns else (None, None)
     if wb is not None:
         zmp_model = wb.zmp
         mz_required = wb.moment_about(_support_point(tl, pos))[:, 2]
@@ -941,6 +1033,9 @@ def _plan(cfg: Config) -> GaitPlan:
         ],
         "mz_three_mass_ratio_max": float(np.max(np.abs(mz_3m[ss]) / tf_all[ss])),
         "swings": swing_info,
+        "sole_gap_min_m": gap,
+        "turn_per_step_rad": gait.turn_per_step,
+        "turn_rate_deg_s": float(np.degrees(gait.turn_per_step) / cycle),
     }
     return GaitPlan(
         t=tl.t,
@@ -969,4 +1064,11 @@ def _plan(cfg: Config) -> GaitPlan:
         summary=summary,
         zmp_three_mass=zmp_3m,
         mz_three_mass=mz_3m,
+        yaw=None if yaw is None else yaw.T.copy(),
+        yaw_acc=None if yaw_acc is None else yaw_acc.T.copy(),
     )
+
+
+def _yaw_of(tl: Timeline, stage: dict) -> np.ndarray | None:
+    """(3, N) yaw tracks of a turning stage (left, right, trunk), rad; None when straight."""
+    return yaw_tracks(tl, stage["pos"], stage["acc"])[0] if tl.turns else None

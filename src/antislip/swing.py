@@ -56,6 +56,7 @@ __all__ = [
     "landing_z",
     "swing_z",
     "landing_samples",
+    "lift_samples",
     "acceleration_bounds",
     "least_acceleration_x",
 ]
@@ -354,19 +355,20 @@ def quartic_x(distance_m: float, n: int, dt: float) -> SwingX:
 
 
 def lift_z(
-    height_m: float, n: int, dt: float, clearance_m: float = 0.0
+    height_m: float, n: int, dt: float, clearance_m: float = 0.0, start_m: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertical swing motion (quartic lift and mirrored descent): z, ż, z̈ at n+1 instants.
 
-    The descent ends at ``clearance_m`` (0: on the floor), at rest with zero acceleration.
+    The lift starts at ``start_m`` and the descent ends at ``clearance_m`` (0: on the floor),
+    each at rest with zero acceleration.
     """
     T = n * dt
     t = np.arange(n + 1) * dt
     h = T / 2
     first = t <= h
     tau = np.minimum(t, T - t) / h
-    amp = np.where(first, height_m, height_m - clearance_m)
-    base = np.where(first, 0.0, clearance_m)
+    amp = np.where(first, height_m - start_m, height_m - clearance_m)
+    base = np.where(first, start_m, clearance_m)
     z = base + amp * (4 * tau**3 - 3 * tau**4)
     dz = amp * (12 * tau**2 - 12 * tau**3) / h * np.where(first, 1.0, -1.0)
     ddz = amp * (24 * tau - 36 * tau**2) / h**2
@@ -396,6 +398,12 @@ def landing_samples(landing_time_s: float, dt: float) -> int:
     return int(np.ceil(landing_time_s / dt - 1e-9)) if landing_time_s > 0 else 0
 
 
+def lift_samples(landing_time_s: float, dt: float, turns: bool) -> int:
+    """Whole samples of a turning swing's lift phase: the landing phase's, mirrored (0 on a
+    straight walk, whose swing moves forward from lift-off as the paper's)."""
+    return landing_samples(landing_time_s, dt) if turns else 0
+
+
 def swing_z(
     height_m: float,
     n: int,
@@ -403,19 +411,24 @@ def swing_z(
     *,
     n_land: int = 0,
     clearance_m: float = 0.0,
+    n_lift: int = 0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The whole vertical swing on n intervals: :func:`lift_z` over the first n − n_land
-    intervals (down to the clearance), then :func:`landing_z` over the last n_land."""
+    intervals (down to the clearance), then :func:`landing_z` over the last n_land. With
+    ``n_lift`` (a turning walk's swing, :mod:`antislip.yaw`) the foot first rises straight up to
+    the clearance over n_lift intervals, the landing phase mirrored in time, and the lift then
+    starts from there."""
     if n_land <= 0:
         return lift_z(height_m, n, dt)
-    n_x = n - n_land
-    z0, d0, a0 = lift_z(height_m, n_x, dt, clearance_m)
+    n_x = n - n_land - n_lift
+    z0, d0, a0 = lift_z(height_m, n_x, dt, clearance_m, clearance_m if n_lift else 0.0)
     z1, d1, a1 = landing_z(clearance_m, n_land, dt)
-    return (
-        np.concatenate([z0, z1[1:]]),
-        np.concatenate([d0, d1[1:]]),
-        np.concatenate([a0, a1[1:]]),
-    )
+    parts = [(z0, d0, a0), (z1[1:], d1[1:], a1[1:])]
+    if n_lift:
+        zl, dl, al = landing_z(clearance_m, n_lift, dt)
+        parts[0] = (zl[::-1], -dl[::-1], al[::-1])
+        parts.insert(1, (z0[1:], d0[1:], a0[1:]))
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
 
 
 def acceleration_bounds(

@@ -3,15 +3,20 @@
 Kinematic replay
 ----------------
 Every sample of the plan becomes a MuJoCo state: the free joint at ``plan.pelvis`` with the
-identity orientation (the planned trunk is upright), the hinges at ``plan.q``, the pad slide
-joints at 0 (their rest position). Velocities and accelerations are the finite differences of
-:mod:`antislip.multibody`: central first differences ``(x[k+1] − x[k−1]) / 2dt`` and second
-differences ``(x[k+1] − 2x[k] + x[k−1]) / dt²``, zero at the first and last sample (the plan
-stands still there). The trunk's angular velocity and acceleration are 0.
+identity orientation (the planned trunk is upright; on a turning walk turned by the plan's
+trunk yaw, ``plan.yaw[:, 2]``, with its rate and acceleration about z), the hinges at
+``plan.q``, the pad slide joints at 0 (their rest position). Velocities and accelerations are
+the finite differences of :mod:`antislip.multibody`: central first differences
+``(x[k+1] − x[k−1]) / 2dt`` and second differences ``(x[k+1] − 2x[k] + x[k−1]) / dt²``, zero
+at the first and last sample (the plan stands still there). The trunk's angular velocity and
+acceleration are 0 (on a turning walk, its yaw rate's).
 
 ``mujoco.mj_inverse`` with the constraint solver disabled (``mjDSBL_CONSTRAINT``: no contacts,
 no joint limits) then gives ``qfrc_inverse`` = M(q)q̈ + c(q, q̇) − qfrc_passive, the generalised
-force that produces the motion with nothing touching the robot. Its free-joint rows are the total
+force that produces the motion with nothing touching the robot. With the model's discrete
+integrator and its servos enabled, the hinge rows also hold the servos' implicit terms, which
+the simulated servo must supply too (at the hip yaw of the fastest turn in place they are most
+of its torque: README, "Turning"). Its free-joint rows are the total
 wrench the floor must supply.
 
 MuJoCo's free-joint convention (checked in ``tests/test_inverse.py`` by mapping a known world
@@ -118,6 +123,12 @@ def replay_states(
     qacc = np.zeros((n, model.nv))
     qvel[:, v0 : v0 + 3] = _first_difference(pel, dt)
     qacc[:, v0 : v0 + 3] = _second_difference(pel, dt)
+    if plan.yaw is not None:  # a turning walk: the trunk turns about z (local z = world z)
+        yaw = np.asarray(plan.yaw[:, 2], dtype=float)
+        qpos[:, q0 + 3] = np.cos(0.5 * yaw)
+        qpos[:, q0 + 6] = np.sin(0.5 * yaw)
+        qvel[:, v0 + 5] = _first_difference(yaw, dt)
+        qacc[:, v0 + 5] = _second_difference(yaw, dt)
     qvel[:, vadr] = _first_difference(q, dt)
     qacc[:, vadr] = _second_difference(q, dt)
     return qpos, qvel, qacc

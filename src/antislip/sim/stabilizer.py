@@ -128,6 +128,16 @@ def _clamp(v: float, lo: float, hi: float) -> float:
     return lo if v < lo else hi if v > hi else v
 
 
+def _in_box(dx: float, dy: float, bx: tuple, yaw: float | None) -> tuple[float, float]:
+    """The offset (dx, dy), plan frame, clamped to the box (x_lo, x_hi, y_lo, y_hi) of a foot
+    frame turned by ``yaw`` (None: the plan's axes, a straight walk)."""
+    if yaw is None:
+        return _clamp(dx, bx[0], bx[1]), _clamp(dy, bx[2], bx[3])
+    c, s = math.cos(yaw), math.sin(yaw)
+    u, v = _clamp(c * dx + s * dy, bx[0], bx[1]), _clamp(-s * dx + c * dy, bx[2], bx[3])
+    return c * u - s * v, s * u + c * v
+
+
 def _shrunk(lo: float, hi: float, margin: float) -> tuple[float, float]:
     """[lo, hi] shrunk by ``margin`` at both ends (to its midpoint at most)."""
     mid = 0.5 * (lo + hi)
@@ -195,6 +205,8 @@ class Stabilizer:
         self.com_vel = plan.com_vel[:, :2].tolist()
         self.zmp_ref = plan.zmp_ref.tolist()
         self.ankle_xy = np.stack([plan.ankle_left[:, :2], plan.ankle_right[:, :2]])
+        # the feet's planned yaw (a turning walk), (N, 2) rows; None on a straight walk
+        self.foot_yaw = None if plan.yaw is None else plan.yaw[:, :2].tolist()
         self.ankle_acc = np.ascontiguousarray(
             np.stack([plan.ankle_acc_left, plan.ankle_acc_right], axis=1)
         )  # (N, 2, 3)
@@ -253,8 +265,10 @@ class Stabilizer:
 
     # ------------------------------------------------------------------ helpers
     def _anchor(self, leg: int, p_world_ankle, R_world_foot: np.ndarray, j: int) -> None:
-        """W from the support foot's measured pose against its planned pose (planned yaw 0)."""
+        """W from the support foot's measured pose against its planned pose."""
         yaw = math.atan2(R_world_foot[leg, 1, 0], R_world_foot[leg, 0, 0])
+        if self.foot_yaw is not None:
+            yaw -= self.foot_yaw[j][leg]
         c, s = math.cos(yaw), math.sin(yaw)
         ax, ay = self.ankle_xy[leg, j]
         self.W = (
@@ -458,6 +472,7 @@ class Stabilizer:
             cop_m.append((cd * px_ - sd * py_, sd * px_ + cd * py_))
         cop_d = [(0.0, 0.0), (0.0, 0.0)]
         share = [0.0, 0.0]
+        fy = self.foot_yaw[j] if self.foot_yaw is not None else None
         if len(stance) == 2:
             (lx, ly), (rx, ry) = a
             ex, ey = lx - rx, ly - ry
@@ -465,14 +480,14 @@ class Stabilizer:
             alpha = _clamp(((pdx - rx) * ex + (pdy - ry) * ey) / den, 0.0, 1.0)
             plx, ply = rx + alpha * ex, ry + alpha * ey
             share = [alpha, 1.0 - alpha]
-            bx = self.box2
-            off = (_clamp(pdx - plx, bx[0], bx[1]), _clamp(pdy - ply, bx[2], bx[3]))
+            yaw2 = None if fy is None else 0.5 * (fy[0] + fy[1])
+            off = _in_box(pdx - plx, pdy - ply, self.box2, yaw2)
             cop_d = [off, off]
             pdx, pdy = plx + off[0], ply + off[1]
         elif len(stance) == 1:
             i = stance[0]
-            bx = self.box[i]
-            cop_d[i] = (_clamp(pdx - a[i][0], bx[0], bx[1]), _clamp(pdy - a[i][1], bx[2], bx[3]))
+            yaw1 = None if fy is None else fy[i]
+            cop_d[i] = _in_box(pdx - a[i][0], pdy - a[i][1], self.box[i], yaw1)
             pdx, pdy = a[i][0] + cop_d[i][0], a[i][1] + cop_d[i][1]
             share[i] = 1.0
         # -- CoM admittance on the measured ZMP: Δc̈ = A_c (p_meas − p_d)

@@ -1,0 +1,188 @@
+"""Yaw motions of a turning walk (beyond the paper): the swing's yaw moment, the yaw tracks, the
+soles' clearance.
+
+A turning swing (``gait.turn_per_step`` ≠ 0, :mod:`antislip.footsteps`) carries its ankle along
+the straight chord from lift-off p_a to the foothold p_b, and turns the foot from ψ_a to ψ_b, both
+by one path parameter s(t) ∈ [0, 1]:
+
+    p(t) = p_a + s(t) d,  d = p_b − p_a,     ψ_swg(t) = ψ_a + s(t) Δψ,  Δψ = ψ_b − ψ_a.
+
+The trunk's yaw is the mean of the feet's, ψ_trunk = (ψ_L + ψ_R)/2 at every sample, so it turns by
+Δψ/2 in each swing and holds in double support. About the support ankle P the swing leg's point
+mass (Eq. 8, with ÿ ≠ 0) and the two rotations give
+
+    M_z^swg = m_swg [(p − P) × p̈]_z + I_leg ψ̈_swg + I_trunk ψ̈_trunk = K s̈,
+    K = m_swg [(p_a − P) × d]_z + (I_leg + I_trunk / 2) Δψ
+
+(d × d = 0, so K is one number per swing). On a straight swing K = −m_swg Δy D, Eq. 8 itself.
+The friction bound of Eq. 24 then bounds s̈ exactly as it bounds ẍ_swg, with the lever m|Δy|
+replaced by |K| / L per metre of the chord L = |d| (:func:`lever`): the same bang-coast-bang
+(Eqs. 20-25) plans translation and rotation together, and the closed-form minimum swing time is
+2 √(|K| / T_fcri) (Eq. 25 with D/A = |K| / T_fcri). In place (S = 0) the chord is the arc's, and
+the swing's time comes from that K alone.
+
+Yaw inertias (:func:`yaw_inertias`): the trunk's principal z moment (``robot.segments``), and the
+swing leg's thigh, shank and foot z moments with the foot's mass-centre offset (parallel axes);
+the thigh's and shank's offsets from the leg's axis are neglected.
+
+Clearance (``gait.foot_clearance``): at every sample of a swing the swing sole's outline, turned
+by its yaw, keeps that gap from the support sole's (:func:`sole_gap`, exact for convex outlines).
+Pure numpy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InfeasibleGait
+from .footsteps import Swing, Timeline
+
+__all__ = [
+    "lever",
+    "moment_factor",
+    "sole_gap",
+    "check_clearance",
+    "yaw_inertias",
+    "yaw_tracks",
+]
+
+
+def yaw_inertias(robot) -> tuple[float, float]:
+    """(I_trunk, I_leg), kg m²: the trunk's z moment and the swing leg's (thigh + shank + foot
+    about their own vertical axes, the foot's offset by parallel axes), from the resolved
+    ``robot.segments`` (module docstring)."""
+    s = robot.segments
+    m_foot = robot.mass.shank_foot * s.foot_mass_fraction
+    fx, fy = s.foot_com[0], s.foot_com[1]
+    i_leg = s.thigh_inertia[2] + s.shank_inertia[2] + s.foot_inertia[2] + m_foot * (fx**2 + fy**2)
+    return float(s.trunk_inertia[2]), float(i_leg)
+
+
+def moment_factor(sw: Swing, m_swg: float, i_trunk: float, i_leg: float) -> float:
+    """K of the module docstring, N·m·s²: the support ankle's yaw moment per unit s̈."""
+    ax, ay = sw.p_from[0] - sw.p_support[0], sw.p_from[1] - sw.p_support[1]
+    dx, dy = sw.p_to[0] - sw.p_from[0], sw.p_to[1] - sw.p_from[1]
+    return float(m_swg * (ax * dy - ay * dx) + (i_leg + 0.5 * i_trunk) * (sw.yaw_to - sw.yaw_from))
+
+
+def lever(sw: Swing, m_swg: float, i_trunk: float, i_leg: float) -> tuple[float, float, float]:
+    """(sign, k, L): the swing's bounds of Eq. 24 on ü (u = s L, m along the chord) are
+    a_up = (T + sign M_z^pend) / k and a_dn = (T − sign M_z^pend) / k, with k = |K| / L and
+    sign = −sign(K) (a straight swing: sign(Δy), m|Δy|, D)."""
+    length = sw.chord
+    if length <= 0.0:
+        raise InfeasibleGait(
+            "swing path: the swing foot does not move", 0.0, 1e-9, "m", "nothing to plan"
+        )
+    K = moment_factor(sw, m_swg, i_trunk, i_leg)
+    return (-1.0 if K > 0 else 1.0), abs(K) / length, length
+
+
+def yaw_tracks(tl: Timeline, pos: np.ndarray, acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(yaw, yaw_acc), each (3, N): the left foot's, the right foot's and the trunk's yaw, rad,
+    and its acceleration, rad/s², from the planned ankle tracks ``pos``/``acc`` (2, N, 3) of a
+    turning timeline: over each swing s = (p − p_a)·d / L², s̈ = p̈·d / L² (module docstring)."""
+    n = tl.t.size
+    yaw = np.zeros((3, n))
+    yaw_acc = np.zeros((3, n))
+    yaw[:2] = tl.yaw_static if tl.yaw_static is not None else 0.0
+    for sw in tl.swings:
+        sl = slice(sw.k0, sw.k0 + sw.n + 1)
+        d = sw.p_to[:2] - sw.p_from[:2]
+        l2 = float(d @ d)
+        s = ((pos[sw.leg, sl, :2] - sw.p_from[:2]) @ d) / l2
+        sdd = (acc[sw.leg, sl, :2] @ d) / l2
+        dpsi = sw.yaw_to - sw.yaw_from
+        yaw[sw.leg, sl] = sw.yaw_from + s * dpsi
+        yaw_acc[sw.leg, sl] = sdd * dpsi
+    yaw[2] = 0.5 * (yaw[0] + yaw[1])
+    yaw_acc[2] = 0.5 * (yaw_acc[0] + yaw_acc[1])
+    return yaw, yaw_acc
+
+
+def _outline(poly: np.ndarray, p: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(N, k, 2) world vertices of the sole ``poly`` (k, 2) at ankles p (N, 2), yaws (N,)."""
+    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    x, y = poly[:, 0][None, :], poly[:, 1][None, :]
+    return np.stack([p[:, :1] + c * x - s * y, p[:, 1:2] + s * x + c * y], axis=-1)
+
+
+def _separation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per sample, the largest gap along A's outward edge normals: min_j n·(b_j − a_i)."""
+    e = np.roll(a, -1, axis=1) - a  # (N, k, 2) edges, counter-clockwise
+    nrm = np.stack([e[..., 1], -e[..., 0]], axis=-1)
+    nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
+    rel = b[:, None, :, :] - a[:, :, None, :]  # (N, k, m, 2)
+    return np.max(np.min(np.einsum("nkc,nkmc->nkm", nrm, rel), axis=2), axis=1)
+
+
+def _point_segment(p: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Per sample, the least distance of the points p (N, m, 2) to the edges of a (N, k, 2)."""
+    e = np.roll(a, -1, axis=1) - a
+    rel = p[:, None, :, :] - a[:, :, None, :]  # (N, k, m, 2)
+    t = np.einsum("nkmc,nkc->nkm", rel, e) / np.einsum("nkc,nkc->nk", e, e)[..., None]
+    t = np.clip(t, 0.0, 1.0)
+    close = rel - t[..., None] * e[:, :, None, :]
+    return np.min(np.linalg.norm(close, axis=-1), axis=(1, 2))
+
+
+def sole_gap(
+    poly: np.ndarray,
+    p_a: np.ndarray,
+    yaw_a: np.ndarray,
+    mirror_a: bool,
+    p_b: np.ndarray,
+    yaw_b: np.ndarray,
+    mirror_b: bool,
+) -> np.ndarray:
+    """(N,) gap between two soles in the floor plane, m: the distance of their outlines when
+    apart, minus the separating-axis overlap when they overlap. ``poly`` (k, 2) is the left
+    sole in its ankle frame, counter-clockwise; ``mirror`` gives the right sole (y → −y)."""
+    poly = np.asarray(poly, dtype=float)
+    mir = poly[::-1] * np.array([1.0, -1.0])  # still counter-clockwise
+    a = _outline(mir if mirror_a else poly, np.atleast_2d(p_a), np.atleast_1d(yaw_a))
+    b = _outline(mir if mirror_b else poly, np.atleast_2d(p_b), np.atleast_1d(yaw_b))
+    sep = np.maximum(_separation(a, b), _separation(b, a))
+    dist = np.minimum(_point_segment(a, b), _point_segment(b, a))
+    return np.where(sep > 0.0, dist, sep)
+
+
+def check_clearance(
+    tl: Timeline, pos: np.ndarray, yaw: np.ndarray | None, poly: np.ndarray, clearance: float
+) -> float:
+    """The least sole gap over every swing (each of its samples, the footholds included), m;
+    :class:`InfeasibleGait` naming ``gait.foot_clearance`` below ``clearance``. A straight walk
+    (``yaw`` None) has the closed form |Δy| + 2 min_y of the sole (the feet side by side)."""
+    worst, where = np.inf, None
+    y_min = float(np.min(np.asarray(poly)[:, 1]))
+    for i, sw in enumerate(tl.swings):
+        if yaw is None:
+            gap = np.array([abs(sw.dy) + 2.0 * y_min])
+            k = sw.k0 + sw.n // 2
+        else:
+            sl = slice(sw.k0, sw.k0 + sw.n + 1)
+            m = sw.n + 1
+            gap = sole_gap(
+                poly,
+                pos[sw.leg, sl, :2],
+                yaw[sw.leg, sl],
+                sw.leg == 1,
+                np.tile(sw.p_support[:2], (m, 1)),
+                np.full(m, sw.yaw_support),
+                sw.leg == 0,
+            )
+            k = sw.k0 + int(np.argmin(gap))
+        g = float(np.min(gap))
+        if g < worst:
+            worst, where = g, (i, k)
+    if where is not None and worst < clearance:
+        i, k = where
+        raise InfeasibleGait(
+            "foot clearance gait.foot_clearance: the soles' gap",
+            worst,
+            clearance,
+            "m",
+            f"swing {i + 1} at t = {tl.t[k]:.3f} s (a wider gait.step_width or a smaller "
+            "gait.turn_per_step clears it)",
+        )
+    return worst
