@@ -259,3 +259,74 @@ def test_splice_of_a_replan_from_the_planned_state_is_the_plan(plans):
     w = window(s, 3000, 3600)
     assert np.array_equal(w.q, p.q[3000:3600]) and w.t.size == 600
     assert all(0 <= sw.k0 and sw.k0 + sw.n < 600 for sw in w.timeline.swings)
+
+
+def _bench_calls(p, n, rng, variant):
+    """The calls of benchmarks/bench_replan.py: (t, state, footholds) at random samples from
+    the first lift-off to the last touch-down, the state perturbed, the next foothold moved."""
+    sw = p.timeline.swings
+    n_land = landing_samples(p.config.gait.landing_time, p.dt)
+    calls = []
+    for _ in range(n):
+        k = int(rng.integers(sw[0].k0, sw[-1].k0 + sw[-1].n))
+        c, v = p.com[k, :2].copy(), p.com_vel[k, :2].copy()
+        if variant != "planned":
+            c += rng.normal(0.0, 0.005, 2)
+            v += rng.normal(0.0, 0.03, 2)
+        fh = None
+        nxt = next((s for s in sw if s.k0 + s.n - n_land > k), None)
+        if variant == "moved" and nxt is not None:
+            out = 1.0 if nxt.leg == 0 else -1.0
+            dx, dy = abs(rng.normal(0.0, 0.02)), abs(rng.normal(0.0, 0.01))
+            fh = [[nxt.p_to[0] - dx, nxt.p_to[1] + out * dy]]
+        calls.append((float(p.t[k]), CoMState(c, v), fh))
+    return calls
+
+
+def _replan_or_error(p, t, state, fh, **kw):
+    try:
+        return replan(p, t, state, fh, **kw)
+    except AntislipError as exc:
+        return exc
+
+
+@pytest.mark.parametrize(
+    "case, variant, n, kw",
+    [
+        (1, "planned", 100, {"horizon": 2}),
+        (1, "perturbed", 300, {"horizon": 2}),
+        (1, "moved", 300, {"horizon": 2}),
+        (1, "perturbed", 40, {"horizon": 2, "clip_zmp": True}),
+        (1, "moved", 20, {"horizon": None}),
+        (3, "moved", 60, {"horizon": 2}),
+    ],
+)
+def test_the_compiled_rounds_replan_as_the_numpy_ones(plans, monkeypatch, case, variant, n, kw):
+    """``replanner._FAST`` (the compiled rounds) against the numpy rounds it replaced: the
+    same error type and message where one raises, else the same walk to rounding (CoM 1e-9 m,
+    joints 1e-9 rad) and the same rounds and re-solved swings."""
+    import antislip.replanner as rp
+
+    p = plans[case]
+    calls = _bench_calls(p, n, np.random.default_rng(7 + case), variant)
+    got = [_replan_or_error(p, *c, **kw) for c in calls]
+    monkeypatch.setattr(rp, "_FAST", False)
+    want = [_replan_or_error(p, *c, **kw) for c in calls]
+    raised = 0
+    for a, b in zip(got, want):
+        if isinstance(b, AntislipError):
+            assert type(a) is type(b) and str(a) == str(b)
+            raised += 1
+            continue
+        assert not isinstance(a, AntislipError), a
+        for name in SERIES:
+            x, y = getattr(a, name), getattr(b, name)
+            tol = 1e-9 if name in ("com", "q", "pelvis", "ankle_left", "ankle_right") else 1e-6
+            assert x.shape == y.shape and np.max(np.abs(x - y), initial=0.0) <= tol, name
+        sa, sb = a.summary["replan"], b.summary["replan"]
+        assert sa["rounds"] == sb["rounds"] and sa["swings_resolved"] == sb["swings_resolved"]
+        assert np.allclose(sa["zmp_offset_p0_m"], sb["zmp_offset_p0_m"], rtol=0, atol=1e-12)
+        assert [(s.k0, s.n, s.leg) for s in a.timeline.swings] == [
+            (s.k0, s.n, s.leg) for s in b.timeline.swings
+        ]
+    assert variant == "planned" or case == 3 or raised > 0  # the error paths were compared

@@ -62,6 +62,7 @@ from typing import Any
 import numpy as np
 import scipy.signal
 
+from . import _replan_kernels as _k
 from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Timeline, move_footholds
 from .limits import sole_polygon
@@ -70,6 +71,7 @@ from .planner import SERIES, GaitPlan, _hip_and_joints
 from .swing import (
     acceleration_bounds,
     bang_coast_bang_batch,
+    bang_coast_bang_rows,
     landing_samples,
     least_acceleration_x,
     quartic_x,
@@ -86,6 +88,9 @@ DCM_GAIN_PER_S = 3.0
 #: Larger than ``planner.mpend_tol`` (1e-3) to save rounds at control rate: the rounds change
 #: M_z^pend by ~1, 0.3, 0.02, 1e-3 N*m, so it ends a round or two earlier.
 REPLAN_MPEND_TOL_NM = 0.03
+#: ``False`` runs :func:`_replan_walk_plain`, the numpy rounds the compiled ones replaced: the
+#: reference the tests compare the fast path against. Not a setting.
+_FAST = True
 
 
 @dataclass(frozen=True)
@@ -261,6 +266,22 @@ def replan_walk(
     mpend_tol_nm: float | None = REPLAN_MPEND_TOL_NM,
 ) -> Replanned:
     """:func:`replan`, also returning the walk's moved timeline (for :func:`splice`)."""
+    run = _replan_walk_fast if _FAST else _replan_walk_plain
+    return run(plan, t, state, footholds, horizon, dcm_gain_per_s, clip_zmp, mpend_tol_nm)
+
+
+def _replan_walk_plain(
+    plan: GaitPlan,
+    t: float,
+    state: CoMState,
+    footholds: np.ndarray | None,
+    horizon: int | None,
+    dcm_gain_per_s: float,
+    clip_zmp: bool = False,
+    mpend_tol_nm: float | None = REPLAN_MPEND_TOL_NM,
+) -> Replanned:
+    """:func:`replan_walk` in numpy, round by round (``_FAST = False``): the reference the
+    tests compare the compiled :func:`_replan_walk_fast` against."""
     cfg = plan.config
     r, pl, gait = cfg.robot, cfg.planner, cfg.gait
     g, dt = pl.gravity, plan.dt
@@ -641,6 +662,505 @@ def replan_walk(
             "rounds": rounds,
         },
         "mz_ratio_max": ratio,
+        "case": plan.case,
+        "model": pl.model,
+    }
+    frag = GaitPlan(
+        t=plan.t[k:k1],
+        com=com,
+        com_vel=com_vel,
+        com_acc=com_acc3,
+        zmp_ref=zmp_ref,
+        zmp_pend_ref=zmp_pend_ref,
+        zmp_pend=zmp_pend_new,
+        zmp_model=zmp_model,
+        ankle_left=pos[0],
+        ankle_right=pos[1],
+        ankle_acc_left=acc[0],
+        ankle_acc_right=acc[1],
+        pelvis=pelvis,
+        support=support,
+        mz_required=mz_required,
+        mz_pend=mz_pend_all,
+        t_fcri=tf,
+        q=q,
+        joint_names=plan.joint_names,
+        case=plan.case,
+        config=cfg,
+        timeline=tl_out,
+        limits=plan.limits,
+        summary=summary,
+        zmp_three_mass=zmp_3m,
+        mz_three_mass=mz_3m,
+    )
+    return Replanned(frag, k, tl2)
+
+
+def _least_x(a_up, a_dn, v0: float, distance: float, dt: float):
+    """:func:`antislip.swing.least_acceleration_x` compiled (``_replan_kernels``): its
+    (x − x₀, ẍ), each (n + 1,), and its errors."""
+    a_up = np.ascontiguousarray(a_up, dtype=float)
+    a_dn = np.ascontiguousarray(a_dn, dtype=float)
+    n = a_up.size
+    x, v, u, reach = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1), np.empty(2)
+    st = _k.least_acceleration(a_up, a_dn, float(v0), float(distance), float(dt), x, v, u, reach)
+    if st == 1:
+        raise InfeasibleGait(
+            "yaw friction (Eq. 24): the pendulum's yaw moment M_z^pend exceeds T_fcri",
+            float(reach[0]),
+            0.0,
+            "m/s^2",
+            "no swing acceleration is admissible",
+        )
+    if st == 2:
+        near, far = float(reach[0]), float(reach[1])
+        if not np.isfinite(far):
+            bound, what = far, "it cannot come to rest within the bounds"
+        elif distance > far:
+            bound, what = far, f"it lands at rest {far:.4f} m ahead at most"
+        else:
+            bound, what = near, f"it lands at rest {near:.4f} m ahead at least"
+        raise InfeasibleGait(
+            "yaw friction (Eq. 24): the travel of the swing in the air",
+            float(distance),
+            bound,
+            "m",
+            f"{n * dt:.3f} s left at {v0:.3f} m/s: {what}",
+        )
+    if st == 3:
+        raise InfeasibleGait(
+            "numerical: least-acceleration swing (Newton on its dual) landing",
+            float(reach[0]),
+            1e-9,
+            "m",
+            f"{n * dt:.3f} s left at {v0:.3f} m/s over {distance:.4g} m",
+        )
+    u[n] = 0.0
+    return x, u
+
+
+def _flat_hip_and_joints(cfg, window, com: np.ndarray, pos: np.ndarray):
+    """:func:`antislip.planner._hip_and_joints` of the three-mass robot (no
+    ``robot.description``), its arithmetic compiled and its transcendentals numpy's, so the
+    same angles; its errors (a pose out of reach, a joint out of range) by the plain call."""
+    r = cfg.robot
+    geo = r.geometry
+    n = com.shape[0]
+    dz = r.com_height - geo.hip_height
+    rx, ry, rz, C, ck, hyp = (np.empty((2, n)) for _ in range(6))
+    A, B = geo.thigh_length, geo.shank_length
+    if _k.ik_pre(com, dz, geo.hip_width, A, B, pos, rx, ry, rz, C, ck, hyp):
+        return _hip_and_joints(cfg, window, com, pos)
+    knee = np.arccos(ck)
+    arg = np.empty((2, n))
+    _k.ik_alpha(np.sin(knee), C, A, arg)
+    lo, hi = np.array(r.actuators.per_joint("position_limit_rad"), dtype=float).T
+    q = np.empty((n, 12))
+    if _k.ik_joints(knee, np.arcsin(arg), np.arctan2(rx, hyp), np.arctan2(ry, rz), lo, hi, q):
+        return _hip_and_joints(cfg, window, com, pos)
+    return com - np.array([0.0, 0.0, dz]), q
+
+
+def _replan_walk_fast(
+    plan: GaitPlan,
+    t: float,
+    state: CoMState,
+    footholds: np.ndarray | None,
+    horizon: int | None,
+    dcm_gain_per_s: float,
+    clip_zmp: bool = False,
+    mpend_tol_nm: float | None = REPLAN_MPEND_TOL_NM,
+) -> Replanned:
+    """:func:`replan_walk` with its rounds compiled (``_replan_kernels``): the same steps and
+    the same errors as :func:`_replan_walk_plain`, the legs' tracks filled once and only the
+    re-solved swings' x rewritten per round."""
+    cfg = plan.config
+    r, pl, gait = cfg.robot, cfg.planner, cfg.gait
+    g, dt = pl.gravity, plan.dt
+    if plan.summary.get("replan") is not None:
+        raise ConfigError("plan", "a replanned part", "replan the whole walk's plan")
+    k = _sample(plan, t)
+    if not isinstance(state, CoMState):
+        raise ConfigError("state", type(state).__name__, "must be an antislip.CoMState")
+    c0 = _vec2("state.p_world_com", state.p_world_com)
+    v0 = _vec2("state.v_world_com", state.v_world_com)
+    if horizon is not None and not (isinstance(horizon, int) and horizon >= 1):
+        raise ConfigError("horizon", horizon, "must be a whole number of swings >= 1, or None")
+    kgain = float(dcm_gain_per_s)
+    if not (math.isfinite(kgain) and 0.0 < kgain <= 100.0):
+        raise ConfigError("dcm_gain_per_s", dcm_gain_per_s, "must be in (0, 100] 1/s")
+    tl = plan.timeline
+    n_all = plan.t.size
+    swings = tl.swings
+    free = next((i for i, sw in enumerate(swings) if sw.k0 >= k), len(swings))
+    n_land = landing_samples(gait.landing_time, dt)
+    air = None
+    if free > 0:
+        sw = swings[free - 1]
+        if sw.k0 < k < sw.k0 + sw.n - n_land:
+            air = free - 1
+    first = free if air is None else air
+    if footholds is not None:
+        fh = np.atleast_2d(np.asarray(footholds, dtype=float))
+        if fh.ndim != 2 or fh.shape[1] != 2 or not np.all(np.isfinite(fh)):
+            raise ConfigError("footholds", footholds, "must be (m, 2) finite (x, y) in m")
+        if fh.shape[0] > len(swings) - first:
+            raise ConfigError(
+                "footholds",
+                f"{fh.shape[0]} rows",
+                f"at most {len(swings) - first}: the swings still to land (one in its landing "
+                "phase no longer moves)",
+            )
+        tl2 = move_footholds(tl, first, fh) if fh.shape[0] else tl
+        half = 0.5 * r.sole.width
+        for i in range(first, len(swings)):
+            sw = tl2.swings[i]
+            side = 1.0 if sw.leg == 0 else -1.0
+            if side * (sw.p_to[1] - sw.p_support[1]) < 2 * half:
+                raise InfeasibleGait(
+                    f"foot clearance: footholds[{i - first}] y",
+                    float(sw.p_to[1]),
+                    float(sw.p_support[1] + side * 2 * half),
+                    "m",
+                    f"the {('left', 'right')[sw.leg]} sole would overlap the support sole "
+                    f"(sole width {r.sole.width:g} m)",
+                )
+    else:
+        tl2 = tl
+    ahead = [i for i, sw in enumerate(swings) if sw.k0 + sw.n > k]
+    if horizon is None or len(ahead) <= horizon:
+        k1 = n_all
+        last = len(swings) - 1
+    else:
+        last = ahead[horizon - 1]
+        k1 = swings[last].k0 + swings[last].n + 1
+    moved = (
+        []
+        if tl2 is tl
+        else [
+            i
+            for i in range(first, len(swings))
+            if not (
+                np.array_equal(tl2.swings[i].p_to, swings[i].p_to)
+                and np.array_equal(tl2.swings[i].p_from, swings[i].p_from)
+            )
+        ]
+    )
+    e = k1
+    if moved and k1 < n_all:
+        after = min(moved[0] + 1, len(swings) - 1)
+        e = min(n_all, max(k1, swings[after].k0 + swings[after].n + 1))
+    L = e - k
+    sl = slice(k, e)
+    friction = gait.swing_x == "friction"
+    tol = pl.mpend_tol if mpend_tol_nm is None else float(mpend_tol_nm)
+    margin = tol if friction else 0.0
+    pos_old = np.stack([plan.ankle_left[sl], plan.ankle_right[sl]])
+    acc_old = np.stack([plan.ankle_acc_left[sl], plan.ankle_acc_right[sl]])
+    zmp_ref_old = plan.zmp_ref[sl]
+    zmp_ref_new = reference_zmp(plan.t[sl], tl2.zmp_knots) if moved else zmp_ref_old
+    has_mb = plan.mz_three_mass is not None
+    d_mb = (plan.mz_required - plan.mz_three_mass)[sl] if has_mb else np.zeros(L)
+    comp = bool(gait.zmp_compensation)
+    if comp:
+        cz = 1.0 + (r.m_leg * (g + acc_old[0, :, 2]) + r.m_leg * (g + acc_old[1, :, 2])) / (
+            r.m_pend * g
+        )
+    else:
+        cz = np.ones(L)
+    in_window = [i for i, sw in enumerate(swings) if sw.k0 < e and sw.k0 + sw.n > k]
+    solvable = [i for i in in_window if i >= free and i <= last]
+    s0 = {i: tl2.swings[i].k0 for i in solvable}
+    kx = {i: tl2.swings[i].k0 + tl2.swings[i].n - n_land for i in in_window}
+    x_base = {i: float(tl2.swings[i].p_from[0]) for i in solvable}
+    y_base = {i: float(tl2.swings[i].p_from[1]) for i in solvable}
+    profiles: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    ylat: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    v_air = 0.0
+    if air is not None:
+        sw, new = swings[air], tl2.swings[air]
+        solvable.insert(0, air)
+        s0[air] = k
+        x_base[air], y_base[air] = float(pos_old[sw.leg, 0, 0]), float(pos_old[sw.leg, 0, 1])
+        a_hist = (plan.ankle_acc_right if sw.leg else plan.ankle_acc_left)[sw.k0 : k, :2]
+        v_air, vy_air = (np.sum(a_hist, axis=0) * dt).tolist()
+        if friction and abs(new.p_to[0] - sw.p_to[0]) > 1e-12:
+            profiles[air] = (np.empty(0), np.empty(0))
+        elif abs(new.p_to[0] - sw.p_to[0]) > 1e-12:
+            big = np.full(kx[air] - k, 1e3)
+            profiles[air] = _least_x(big, big, v_air, new.p_to[0] - x_base[air], dt)
+        if abs(new.p_to[1] - sw.p_to[1]) > 1e-12:
+            big = np.full(kx[air] - k, 1e3)
+            ylat[air] = _least_x(big, big, vy_air, new.p_to[1] - y_base[air], dt)
+    for i in solvable:
+        if i == air:
+            continue
+        new, old = tl2.swings[i], swings[i]
+        n_x = new.n - n_land
+        if abs(new.distance - old.distance) > 1e-12:
+            if friction:
+                profiles[i] = (np.empty(0), np.empty(0))
+            else:
+                qx = quartic_x(new.distance, n_x, dt)
+                profiles[i] = (qx.x, qx.a)
+        dyl = float(new.p_to[1] - new.p_from[1])
+        if abs(dyl) > 1e-12:
+            q = quartic_x(dyl, n_x, dt)
+            ylat[i] = (q.x, q.a)
+
+    # the legs' tracks without the x profiles (kept, translated, sideways), filled once
+    base_pos = tl2.p_world_ankle_static[:, sl].copy()
+    base_acc = np.zeros_like(base_pos)
+    wins = {}  # i -> (leg, w, wx): the swing's samples and its forward motion's, in [k, e)
+    for i in in_window:
+        sw, new = swings[i], tl2.swings[i]
+        a0, a1 = max(sw.k0, k), min(sw.k0 + sw.n + 1, e)
+        w = slice(a0 - k, a1 - k)
+        base_pos[sw.leg, w] = pos_old[sw.leg, w] + (new.p_to - sw.p_to)
+        base_acc[sw.leg, w] = acc_old[sw.leg, w]
+        if i in s0:
+            wins[i] = (sw.leg, w, slice(s0[i] - k, kx[i] - k + 1))
+        if i in ylat:
+            y, ay = ylat[i]
+            wx = wins[i][2]
+            base_pos[sw.leg, w, 1] = new.p_to[1]
+            base_pos[sw.leg, wx, 1] = y_base[i] + y
+            base_acc[sw.leg, w, 1] = 0.0
+            base_acc[sw.leg, wx, 1] = ay
+        if sw.k0 + sw.n - k < L:
+            base_acc[sw.leg, sw.k0 + sw.n - k] = 0.0
+    pos, acc = base_pos.copy(), base_acc.copy()
+
+    def fill() -> None:
+        """The round's legs: the base, with each solved swing's x profile."""
+        np.copyto(pos, base_pos)
+        np.copyto(acc, base_acc)
+        for i, (x, a) in profiles.items():
+            if x.size:
+                leg, w, wx = wins[i]
+                pos[leg, w, 0] = tl2.swings[i].p_to[0]
+                pos[leg, wx, 0] = x_base[i] + x
+                acc[leg, w, 0] = 0.0
+                acc[leg, wx, 0] = a
+
+    omega = _omega(plan)
+    a_ = math.exp(-omega * dt)
+    wdt = omega * dt
+    b_lin = (1.0 - a_ * (1.0 + wdt)) / wdt
+    b0, b1 = (1.0 - a_) - b_lin, b_lin
+    unit = np.exp(-kgain * dt * np.arange(L))
+    tail_unit = math.exp(-kgain * dt * L) * omega / (omega + kgain)
+    xi_u = np.empty(L)
+    _k.backward(unit, tail_unit, a_, b0, b1, xi_u)
+    support_out = plan.support[k:k1]
+    dxi0 = (c0 - plan.com[k, :2]) + (v0 - plan.com_vel[k, :2]) / omega
+    dc0 = c0 - plan.com[k, :2]
+    dr = zmp_ref_new - zmp_ref_old
+    mpg = r.m_pend * g
+    zp_plan, ca_plan = plan.zmp_pend[sl], plan.com_acc[sl, :2]
+    d, xi, dp, dc, dv, da, zmp_pend, com_acc = (np.empty((L, 2)) for _ in range(8))
+    boxes = _sole_boxes(plan)
+
+    def correction() -> np.ndarray:
+        """δp, δc, δċ, δc̈ (into dp, dc, dv, da), the corrected pendulum ZMP and CoM
+        acceleration (zmp_pend, com_acc) for the round's legs; returns p₀ (2,)."""
+        _k.correction_d(
+            dr, cz, pos, acc, pos_old, acc_old, comp, r.m_leg, g, mpg, a_, b0, b1, d, xi
+        )
+        p0 = (dxi0 - xi[0]) / xi_u[0]
+        if clip_zmp:  # the largest share of p0 that keeps the reference on the soles
+            lo, hi = _sole_bounds(plan, support_out, pos)
+            n1 = lo.shape[0]
+            r0 = zmp_ref_new[:n1]
+            per = unit[:n1] / cz[:n1]
+            for ax in (0, 1):
+                if p0[ax] != 0.0:
+                    room = (hi[:, ax] - r0[:, ax]) if p0[ax] > 0 else (r0[:, ax] - lo[:, ax])
+                    sc = float(np.min(np.maximum(room, 0.0) / (abs(p0[ax]) * per)))
+                    p0[ax] *= min(1.0, sc * (1.0 - 1e-9))
+        _k.motion(
+            d, xi, xi_u, unit, p0[0], p0[1], dc0[0], dc0[1], omega, a_, b0, b1,
+            zp_plan, ca_plan, dp, dc, dv, da, zmp_pend, com_acc,
+        )  # fmt: skip
+        return p0
+
+    # the swings' constants of the rounds: windows, support ankles, bounds' buffers
+    tf_nm = plan.t_fcri[sl]
+    lim_nm = tf_nm - margin
+    rows = []
+    for i in solvable:
+        sw = tl2.swings[i]
+        leg = sw.leg
+        w0, w1 = s0[i] - k, min(sw.k0 - k + sw.n + 1, L)
+        nx = (kx[i] - s0[i]) if friction else 0
+        sup = (float(sw.p_support[0]), float(sw.p_support[1]))
+        rows.append((i, leg, w0, w1, nx, sup, i in ylat, np.empty(max(nx, 0)), np.empty(nx)))
+    pos_leg, acc_leg = (pos[0], pos[1]), (acc[0], acc[1])
+    rounds, solved_any, mz_prev = 0, set(), None
+    change = float("inf")
+    while True:
+        rounds += 1
+        fill()
+        p0 = correction()
+        if rounds == 1 and not clip_zmp:  # a DCM error the soles cannot take: say so first
+            n1 = k1 - k
+            worst, _ = _k.sole_excess(
+                pos, support_out, boxes, zmp_ref_new, unit, p0[0], p0[1], cz, n1
+            )
+            if worst > 1e-9:
+                zr1 = zmp_ref_new[:n1] + np.outer(unit[:n1], p0) / cz[:n1, None]
+                _check_zmp_on_soles(plan, k, support_out, pos, zr1, dxi0)
+        mzp, bounds = {}, {}
+        violated = False
+        for i, leg, w0, w1, nx, (sx, sy), lat, up, dn in rows:
+            check = friction and not (
+                i in solved_any or (i in profiles and not profiles[i][0].size)
+            )
+            mz = np.empty(w1 - w0)
+            hit = _k.swing_bounds(
+                zmp_pend, com_acc, r.m_pend, sx, sy, w0, w1, nx, d_mb, pos_leg[leg],
+                acc_leg[leg], sx, sy, lat, r.m_leg, lim_nm, tf_nm, check, mz, up, dn,
+            )  # fmt: skip
+            mzp[i] = mz
+            bounds[i] = (up, dn, check, hit)
+        if mz_prev is not None:
+            change = max(
+                (float(np.max(np.abs(mzp[i] - mz_prev[i]))) for i in solved_any), default=0.0
+            )
+        if rounds > pl.mpend_iterations:
+            raise InfeasibleGait(
+                "yaw friction (Eq. 24): replan's M_z^pend fixed point did not converge",
+                change,
+                tol,
+                "N*m",
+                f"after {pl.mpend_iterations} rounds; raise planner.mpend_iterations",
+            )
+        todo = []
+        for i in solvable if friction else ():
+            up, dn, check, hit = bounds[i]
+            if not check or hit:
+                todo.append((i, up, dn))
+                violated = violated or hit
+        if not todo or (not violated and change < tol):
+            break
+        by_n: dict[int, list] = {}
+        for item in todo:
+            i = item[0]
+            if i == air:
+                sw = tl2.swings[i]
+                profiles[i] = _least_x(item[1], item[2], v_air, sw.p_to[0] - x_base[i], dt)
+                solved_any.add(i)
+                continue
+            by_n.setdefault(tl2.swings[i].n, []).append(item)
+        for _, items in by_n.items():
+            x, _v, a, _t1, _tau = bang_coast_bang_rows(
+                np.array([u for _, u, _ in items]),
+                np.array([d for _, _, d in items]),
+                np.array([tl2.swings[i].distance for i, _, _ in items]),
+                dt,
+            )
+            for j, (i, _, _) in enumerate(items):
+                profiles[i] = (x[j], a[j])
+                solved_any.add(i)
+        mz_prev = mzp
+    # -- the corrected walk over [k, e); returned over [k, k1)
+    n_out = k1 - k
+    support = support_out
+    com, com_vel, com_acc3 = np.empty((n_out, 3)), np.empty((n_out, 3)), np.empty((n_out, 3))
+    zmp_ref, zmp_pend_ref, zmp_pend_new, zmp_3m, zmp_model = (
+        np.empty((n_out, 2)) for _ in range(5)
+    )
+    mz_pend_all, mz_3m, mz_required = np.empty(n_out), np.empty(n_out), np.empty(n_out)
+    legs_w = []  # the swings' samples in [k, k1): O is the support ankle there
+    for i in in_window:
+        sw = tl2.swings[i]
+        a0, a1 = max(sw.k0, k), min(sw.k0 + sw.n, k1)
+        if a1 > a0:
+            legs_w.append((a0 - k, a1 - k, sw.leg, sw.p_support))
+    tf = plan.t_fcri[k:k1]
+    ss = support != DOUBLE
+    zm_off = (
+        (plan.zmp_model[k:k1] - plan.zmp_three_mass[k:k1])
+        if plan.zmp_three_mass is not None
+        else np.zeros((n_out, 2))
+    )
+    ratio, j_max = _k.finish(
+        plan.com[k:k1], plan.com_vel[k:k1], plan.com_acc[k:k1], dc, dv, da, dp, unit,
+        p0[0], p0[1], cz, zmp_ref_new, plan.zmp_pend_ref[k:k1], plan.zmp_pend[k:k1], zm_off,
+        pos, acc, np.array([w[0] for w in legs_w], dtype=np.int64),
+        np.array([w[1] for w in legs_w], dtype=np.int64),
+        np.array([w[2] for w in legs_w], dtype=np.int64),
+        np.array([w[3] for w in legs_w]).reshape(-1, 3), r.m_leg, r.m_pend, g, d_mb, tf, ss,
+        com, com_vel, com_acc3, zmp_ref, zmp_pend_ref, zmp_pend_new, mz_pend_all, mz_3m,
+        mz_required, zmp_3m, zmp_model,
+    )  # fmt: skip
+    pos, acc = pos[:, :n_out], acc[:, :n_out]
+    worst, _ = _k.sole_excess(pos, support, boxes, zmp_ref_new, unit, p0[0], p0[1], cz, n_out)
+    if worst > 1e-9:
+        _check_zmp_on_soles(plan, k, support, pos, zmp_ref, dxi0)
+    if friction and ratio > 1.0 + 1e-9:
+        j = int(j_max)
+        raise InfeasibleGait(
+            "yaw friction (Eq. 24): the replanned yaw moment exceeds T_fcri",
+            float(abs(mz_required[j])),
+            float(tf[j]),
+            "N*m",
+            f"at t = {plan.t[k + j]:.3f} s"
+            + (
+                " (the swing in the air at t)"
+                if free > 0 and j < swings[free - 1].k0 + swings[free - 1].n - k
+                else ""
+            ),
+        )
+    window = SimpleNamespace(t=plan.t[k:k1])
+    if r.description is None:
+        pelvis, q = _flat_hip_and_joints(cfg, window, com, pos)
+    else:
+        pelvis, q = _hip_and_joints(cfg, window, com, pos)
+    if moved:
+        from .fastest import _leg_limits
+
+        knee = _leg_limits(cfg)[1] * q[:, [3, 9]]
+        j, leg = np.unravel_index(int(np.argmin(knee)), knee.shape)
+        if knee[j, leg] < cfg.fastest.knee_margin_rad:
+            raise InfeasibleGait(
+                "leg reach: the knee nearly straight (fastest.knee_margin_rad)",
+                float(knee[j, leg]),
+                cfg.fastest.knee_margin_rad,
+                "rad",
+                f"{('left', 'right')[leg]} knee at t = {plan.t[k + j]:.3f} s: the moved "
+                "foothold is out of reach",
+            )
+    sub = [
+        dataclasses.replace(sw, k0=sw.k0 - k)
+        for i, sw in enumerate(tl2.swings)
+        if i >= free and sw.k0 + sw.n < k1
+    ]
+    tl_out = Timeline(
+        t=plan.t[k:k1],
+        dt=dt,
+        support=support,
+        swings=tuple(sub),
+        p_world_ankle_static=tl2.p_world_ankle_static[:, k:k1],
+        zmp_knots=tl2.zmp_knots,
+        t_ss=tl.t_ss,
+        t_ds=tl.t_ds,
+    )
+    summary = {
+        "replan": {
+            "t_s": float(plan.t[k]),
+            "k0": k,
+            "samples": n_out,
+            "horizon_swings": horizon,
+            "dcm_error_m": dxi0.tolist(),
+            "zmp_offset_p0_m": p0.tolist(),
+            "dcm_error_left_m": (dxi0 - (dc[0] + dv[0] / omega)).tolist(),
+            "dcm_gain_per_s": kgain,
+            "footholds_moved": moved,
+            "swings_resolved": sorted(solved_any),
+            "rounds": rounds,
+        },
+        "mz_ratio_max": float(ratio),
         "case": plan.case,
         "model": pl.model,
     }
