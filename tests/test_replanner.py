@@ -326,7 +326,39 @@ def test_the_compiled_rounds_replan_as_the_numpy_ones(plans, monkeypatch, case, 
         sa, sb = a.summary["replan"], b.summary["replan"]
         assert sa["rounds"] == sb["rounds"] and sa["swings_resolved"] == sb["swings_resolved"]
         assert np.allclose(sa["zmp_offset_p0_m"], sb["zmp_offset_p0_m"], rtol=0, atol=1e-12)
-        assert [(s.k0, s.n, s.leg) for s in a.timeline.swings] == [
-            (s.k0, s.n, s.leg) for s in b.timeline.swings
-        ]
+        ta, tb = a.timeline, b.timeline
+        assert [(s.k0, s.n, s.leg) for s in ta.swings] == [(s.k0, s.n, s.leg) for s in tb.swings]
+        for sa, sb in zip(ta.swings, tb.swings):
+            assert all(np.array_equal(getattr(sa, f), getattr(sb, f)) for f in _POINTS)
+        assert np.array_equal(ta.p_world_ankle_static, tb.p_world_ankle_static)
+        assert np.array_equal(ta.zmp_knots, tb.zmp_knots)
     assert variant == "planned" or case == 3 or raised > 0  # the error paths were compared
+
+
+_POINTS = ("p_from", "p_to", "p_support")
+
+
+def test_the_compiled_replan_walk_moves_the_walk_as_the_numpy_one(plans, monkeypatch):
+    import antislip.replanner as rp
+
+    p = plans[1]
+    calls = _bench_calls(p, 30, np.random.default_rng(3), "moved")
+    got, want = [], []
+    for fast, out in ((True, got), (False, want)):
+        monkeypatch.setattr(rp, "_FAST", fast)
+        for t, state, fh in calls:
+            try:
+                out.append(rp.replan_walk(p, t, state, fh, None, 3.0, clip_zmp=True))
+            except AntislipError as exc:
+                out.append(exc)
+    assert sum(isinstance(a, rp.Replanned) for a in got) > 5
+    for a, b in zip(got, want):
+        if isinstance(b, AntislipError):
+            assert type(a) is type(b) and str(a) == str(b)
+            continue
+        assert a.k == b.k and np.max(np.abs(a.plan.com - b.plan.com)) <= 1e-9
+        ta, tb = a.timeline, b.timeline
+        for sa, sb in zip(ta.swings, tb.swings, strict=True):
+            assert all(np.array_equal(getattr(sa, f), getattr(sb, f)) for f in _POINTS)
+        assert np.array_equal(ta.p_world_ankle_static, tb.p_world_ankle_static)
+        assert np.array_equal(ta.zmp_knots, tb.zmp_knots)

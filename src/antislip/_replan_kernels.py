@@ -12,8 +12,11 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .swing import _UNIT, _bang_coast_bang_rows
+
 __all__ = [
     "backward",
+    "bang_coast_bang",
     "correction_d",
     "finish",
     "ik_alpha",
@@ -58,7 +61,8 @@ def correction_d(
                 for leg in range(2):
                     dpos = pos[leg, j, ax] - pos_old[leg, j, ax]
                     dacc = acc[leg, j, ax] - acc_old[leg, j, ax]
-                    v = v + m_leg * (pos[leg, j, 2] * dacc - (g + acc[leg, j, 2]) * dpos) / mpg
+                    if dpos != 0.0 or dacc != 0.0:  # (else it adds an exact zero)
+                        v = v + m_leg * (pos[leg, j, 2] * dacc - (g + acc[leg, j, 2]) * dpos) / mpg
             d[j, ax] = v
     col = np.empty(n)
     out = np.empty(n)
@@ -435,3 +439,35 @@ def _dual(lam, w, a_up, a_dn, b):  # pragma: no cover - compiled
         else:
             h += 0.5 * s * s
     return h - (lam[0] * b[0] + lam[1] * b[1])
+
+
+@numba.njit(cache=True)
+def bang_coast_bang(a_up, a_dn, d, dt, u, v, x, t1, tau, d_max, a):  # pragma: no cover - compiled
+    """``swing.bang_coast_bang_rows`` of m rows (its compiled ``_bang_coast_bang_rows``): x, v,
+    a (m, n + 1) with the landing's last ulps removed. Returns False where that raises
+    (a bound not positive, a travel beyond the bang-bang one, a landing off by 1e-9): the
+    caller repeats the plain call for its error."""
+    m, n = a_up.shape
+    worst = np.inf
+    for r in range(m):
+        for j in range(n):
+            worst = min(worst, a_up[r, j], a_dn[r, j])
+    if worst <= 0:
+        return False
+    _bang_coast_bang_rows(a_up, a_dn, d, dt, _UNIT, u, v, x, t1, tau, d_max)
+    err = 0.0
+    d_abs = 0.0
+    for r in range(m):
+        if d[r] > d_max[r] * (1 + 1e-12):
+            return False
+        err = max(err, abs(x[r, n] - max(d[r], 0.0)), abs(v[r, n]))
+        d_abs = max(d_abs, abs(d[r]))
+    if err > 1e-9 * max(1.0, d_abs):
+        return False
+    for r in range(m):
+        x[r, n] = max(d[r], 0.0)
+        v[r, n] = 0.0
+        for j in range(n):
+            a[r, j] = u[r, j]
+        a[r, n] = 0.0
+    return True

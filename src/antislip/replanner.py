@@ -64,7 +64,7 @@ import scipy.signal
 
 from . import _replan_kernels as _k
 from .errors import ConfigError, InfeasibleGait
-from .footsteps import DOUBLE, Timeline, move_footholds
+from .footsteps import DOUBLE, Swing, Timeline, _knot_xy, move_footholds
 from .limits import sole_polygon
 from .lipm import mz_pend
 from .planner import SERIES, GaitPlan, _hip_and_joints
@@ -250,7 +250,11 @@ def replan(
             error needs a step: move the footholds).
         UnreachablePose: a foothold out of the leg's reach.
     """
-    return replan_walk(
+    if _FAST:  # (the walk's moved timeline is not built)
+        return _replan_walk_fast(
+            plan, t, state, footholds, horizon, dcm_gain_per_s, clip_zmp, mpend_tol_nm, False
+        ).plan
+    return _replan_walk_plain(
         plan, t, state, footholds, horizon, dcm_gain_per_s, clip_zmp, mpend_tol_nm
     ).plan
 
@@ -696,6 +700,55 @@ def _replan_walk_plain(
     return Replanned(frag, k, tl2)
 
 
+def _moved_swings(tl: Timeline, first: int, xy: np.ndarray) -> SimpleNamespace:
+    """The swings and ZMP knots of :func:`antislip.footsteps.move_footholds` (the same
+    arithmetic), without the whole walk's static tracks (:func:`_static_window`)."""
+    feet = tl.p_world_ankle_static[:, 0].copy()
+    swings = []
+    delta = np.zeros(3)
+    for i, sw in enumerate(tl.swings):
+        if i >= first:
+            if i - first < xy.shape[0]:
+                delta = np.array([*(xy[i - first] - sw.p_to[:2]), 0.0])
+            p_to = sw.p_to + delta
+        else:
+            p_to = sw.p_to
+        swings.append(
+            Swing(sw.leg, sw.k0, sw.n, feet[sw.leg].copy(), p_to, feet[1 - sw.leg].copy())
+        )
+        feet[sw.leg] = p_to
+    knots = tl.zmp_knots.copy()
+    knots[3:, 1:] = _knot_xy(swings)
+    return SimpleNamespace(swings=tuple(swings), zmp_knots=knots)
+
+
+def _static_window(swings, start: np.ndarray, n: int, a: int, b: int) -> np.ndarray:
+    """Samples [a, b) of ``footsteps._static_tracks(swings, start, n)``: each foot at its
+    foothold from its touch-down until its next one, m."""
+    ankles = np.empty((2, b - a, 3))
+    for leg in (0, 1):
+        ankles[leg] = start[leg]
+        lands = [sw for sw in swings if sw.leg == leg]
+        for sw, nxt in zip(lands, lands[1:] + [None]):
+            lo = max(sw.k0 + sw.n, a)
+            hi = min(n if nxt is None else nxt.k0 + nxt.n, b)
+            if hi > lo:
+                ankles[leg, lo - a : hi - a] = sw.p_to
+    return ankles
+
+
+def _bang_coast_bang(a_up: np.ndarray, a_dn: np.ndarray, distance: np.ndarray, dt: float):
+    """(x, ẍ) rows of :func:`antislip.swing.bang_coast_bang_rows`, its compiled solve called
+    at once (``_replan_kernels.bang_coast_bang``); where that raises, the plain call's
+    error."""
+    m, n = a_up.shape
+    u, v, x, a = np.empty((m, n)), np.empty((m, n + 1)), np.empty((m, n + 1)), np.empty((m, n + 1))
+    t1, tau, d_max = np.empty(m), np.empty(m), np.empty(m)
+    if not _k.bang_coast_bang(a_up, a_dn, distance, float(dt), u, v, x, t1, tau, d_max, a):
+        x, _, a, _, _ = bang_coast_bang_rows(a_up, a_dn, distance, dt)
+    return x, a
+
+
 def _least_x(a_up, a_dn, v0: float, distance: float, dt: float):
     """:func:`antislip.swing.least_acceleration_x` compiled (``_replan_kernels``): its
     (x − x₀, ẍ), each (n + 1,), and its errors."""
@@ -770,10 +823,13 @@ def _replan_walk_fast(
     dcm_gain_per_s: float,
     clip_zmp: bool = False,
     mpend_tol_nm: float | None = REPLAN_MPEND_TOL_NM,
+    walk: bool = True,
 ) -> Replanned:
     """:func:`replan_walk` with its rounds compiled (``_replan_kernels``): the same steps and
     the same errors as :func:`_replan_walk_plain`, the legs' tracks filled once and only the
-    re-solved swings' x rewritten per round."""
+    re-solved swings' x rewritten per round. ``walk=False`` (:func:`replan`) leaves the
+    walk's moved timeline out (``timeline`` None): moved footholds' static tracks are built
+    over the window only."""
     cfg = plan.config
     r, pl, gait = cfg.robot, cfg.planner, cfg.gait
     g, dt = pl.gravity, plan.dt
@@ -811,7 +867,12 @@ def _replan_walk_fast(
                 f"at most {len(swings) - first}: the swings still to land (one in its landing "
                 "phase no longer moves)",
             )
-        tl2 = move_footholds(tl, first, fh) if fh.shape[0] else tl
+        if not fh.shape[0]:
+            tl2 = tl
+        elif walk:
+            tl2 = move_footholds(tl, first, fh)
+        else:
+            tl2 = _moved_swings(tl, first, fh)
         half = 0.5 * r.sole.width
         for i in range(first, len(swings)):
             sw = tl2.swings[i]
@@ -860,7 +921,11 @@ def _replan_walk_fast(
     zmp_ref_old = plan.zmp_ref[sl]
     zmp_ref_new = reference_zmp(plan.t[sl], tl2.zmp_knots) if moved else zmp_ref_old
     has_mb = plan.mz_three_mass is not None
-    d_mb = (plan.mz_required - plan.mz_three_mass)[sl] if has_mb else np.zeros(L)
+    d_mb = plan.mz_required[sl] - plan.mz_three_mass[sl] if has_mb else np.zeros(L)
+    if isinstance(tl2, Timeline):
+        static = tl2.p_world_ankle_static[:, sl]
+    else:
+        static = _static_window(tl2.swings, tl.p_world_ankle_static[:, 0], n_all, k, e)
     comp = bool(gait.zmp_compensation)
     if comp:
         cz = 1.0 + (r.m_leg * (g + acc_old[0, :, 2]) + r.m_leg * (g + acc_old[1, :, 2])) / (
@@ -908,33 +973,31 @@ def _replan_walk_fast(
             q = quartic_x(dyl, n_x, dt)
             ylat[i] = (q.x, q.a)
 
-    # the legs' tracks without the x profiles (kept, translated, sideways), filled once
-    base_pos = tl2.p_world_ankle_static[:, sl].copy()
-    base_acc = np.zeros_like(base_pos)
+    # the legs' tracks but the x profiles (kept, translated, sideways), filled once
+    pos = static.copy()
+    acc = np.zeros_like(pos)
     wins = {}  # i -> (leg, w, wx): the swing's samples and its forward motion's, in [k, e)
     for i in in_window:
         sw, new = swings[i], tl2.swings[i]
         a0, a1 = max(sw.k0, k), min(sw.k0 + sw.n + 1, e)
         w = slice(a0 - k, a1 - k)
-        base_pos[sw.leg, w] = pos_old[sw.leg, w] + (new.p_to - sw.p_to)
-        base_acc[sw.leg, w] = acc_old[sw.leg, w]
+        pos[sw.leg, w] = pos_old[sw.leg, w] + (new.p_to - sw.p_to)
+        acc[sw.leg, w] = acc_old[sw.leg, w]
         if i in s0:
             wins[i] = (sw.leg, w, slice(s0[i] - k, kx[i] - k + 1))
         if i in ylat:
             y, ay = ylat[i]
             wx = wins[i][2]
-            base_pos[sw.leg, w, 1] = new.p_to[1]
-            base_pos[sw.leg, wx, 1] = y_base[i] + y
-            base_acc[sw.leg, w, 1] = 0.0
-            base_acc[sw.leg, wx, 1] = ay
+            pos[sw.leg, w, 1] = new.p_to[1]
+            pos[sw.leg, wx, 1] = y_base[i] + y
+            acc[sw.leg, w, 1] = 0.0
+            acc[sw.leg, wx, 1] = ay
         if sw.k0 + sw.n - k < L:
-            base_acc[sw.leg, sw.k0 + sw.n - k] = 0.0
-    pos, acc = base_pos.copy(), base_acc.copy()
+            acc[sw.leg, sw.k0 + sw.n - k] = 0.0
 
     def fill() -> None:
-        """The round's legs: the base, with each solved swing's x profile."""
-        np.copyto(pos, base_pos)
-        np.copyto(acc, base_acc)
+        """The round's legs: each solved swing's x profile over its samples (the rest of
+        the tracks is the same every round)."""
         for i, (x, a) in profiles.items():
             if x.size:
                 leg, w, wx = wins[i]
@@ -1053,7 +1116,7 @@ def _replan_walk_fast(
                 continue
             by_n.setdefault(tl2.swings[i].n, []).append(item)
         for _, items in by_n.items():
-            x, _v, a, _t1, _tau = bang_coast_bang_rows(
+            x, a = _bang_coast_bang(
                 np.array([u for _, u, _ in items]),
                 np.array([d for _, _, d in items]),
                 np.array([tl2.swings[i].distance for i, _, _ in items]),
@@ -1141,7 +1204,7 @@ def _replan_walk_fast(
         dt=dt,
         support=support,
         swings=tuple(sub),
-        p_world_ankle_static=tl2.p_world_ankle_static[:, k:k1],
+        p_world_ankle_static=static[:, :n_out],
         zmp_knots=tl2.zmp_knots,
         t_ss=tl.t_ss,
         t_ds=tl.t_ds,
@@ -1192,7 +1255,7 @@ def _replan_walk_fast(
         zmp_three_mass=zmp_3m,
         mz_three_mass=mz_3m,
     )
-    return Replanned(frag, k, tl2)
+    return Replanned(frag, k, tl2 if walk else None)
 
 
 def splice(plan: GaitPlan, part: GaitPlan, timeline: Timeline) -> GaitPlan:
