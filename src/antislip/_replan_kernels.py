@@ -17,6 +17,7 @@ from .swing import _UNIT, _bang_coast_bang_rows
 __all__ = [
     "backward",
     "bang_coast_bang",
+    "correction",
     "correction_d",
     "finish",
     "ik_alpha",
@@ -24,6 +25,7 @@ __all__ = [
     "ik_pre",
     "least_acceleration",
     "motion",
+    "quartic",
     "sole_excess",
     "swing_bounds",
 ]
@@ -72,6 +74,36 @@ def correction_d(
         backward(col, col[n - 1], a, b0, b1, out)
         for j in range(n):
             xi[j, ax] = out[j]
+
+
+@numba.njit(cache=True)
+def correction(
+    dr, cz, pos, acc, pos_old, acc_old, comp, m_leg, g, mpg, a, b0, b1, d, xi, xi_u, unit,
+    dxi0, dc0, omega, zp_plan, ca_plan, dp, dc, dv, da, zp, ca, p0,
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`correction_d`, p₀ = (δξ₀ − ξ₀) / ξ_unit,₀ (what makes δξ(t₀) the measured
+    error; into p0) and :func:`motion`, in one call."""
+    correction_d(dr, cz, pos, acc, pos_old, acc_old, comp, m_leg, g, mpg, a, b0, b1, d, xi)
+    p0[0] = (dxi0[0] - xi[0, 0]) / xi_u[0]
+    p0[1] = (dxi0[1] - xi[0, 1]) / xi_u[0]
+    motion(
+        d, xi, xi_u, unit, p0[0], p0[1], dc0[0], dc0[1], omega, a, b0, b1, zp_plan, ca_plan,
+        dp, dc, dv, da, zp, ca,
+    )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def quartic(dist, poly_x, poly_a, first, h2, x, a):  # pragma: no cover - compiled
+    """``swing.quartic_x``'s x and ẍ from its cached shape: D·(τ³ − τ⁴/2) on the first half,
+    D − that after; (D·(6τ − 6τ²))/(T/2)², negated after; the last sample D at rest."""
+    n = x.size
+    for j in range(n):
+        xq = dist * poly_x[j]
+        aq = dist * poly_a[j] / h2
+        x[j] = xq if first[j] else dist - xq
+        a[j] = aq if first[j] else -aq
+    x[n - 1] = dist
+    a[n - 1] = 0.0
 
 
 @numba.njit(cache=True)
@@ -269,11 +301,12 @@ def ik_pre(com, dz, hip_width, A, B, pos, rx, ry, rz, C, ck, hyp):  # pragma: no
 
 
 @numba.njit(cache=True)
-def ik_alpha(sin_knee, C, A, out):  # pragma: no cover - compiled
-    """asin's argument of ``leg_ik``: A sin(knee) / C clipped to [−1, 1]."""
+def ik_alpha(knee, C, A, out):  # pragma: no cover - compiled
+    """asin's argument of ``leg_ik``: A sin(knee) / C clipped to [−1, 1] (libm's sine is
+    numpy's here); out may be C."""
     for leg in range(2):
         for j in range(C.shape[1]):
-            out[leg, j] = min(max(A * sin_knee[leg, j] / C[leg, j], -1.0), 1.0)
+            out[leg, j] = min(max(A * np.sin(knee[leg, j]) / C[leg, j], -1.0), 1.0)
 
 
 @numba.njit(cache=True)

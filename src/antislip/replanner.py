@@ -54,6 +54,7 @@ rest of the walk beyond them is assumed translated with the last foothold's chan
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -700,6 +701,47 @@ def _replan_walk_plain(
     return Replanned(frag, k, tl2)
 
 
+@functools.lru_cache(maxsize=64)
+def _quartic_shape(n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """:func:`antislip.swing.quartic_x`'s parts that do not depend on the travel D:
+    τ³ − τ⁴/2, 6τ − 6τ², the first half's mask and (T/2)² (read-only)."""
+    T = n * dt
+    t = np.arange(n + 1) * dt
+    h = T / 2
+    tau = np.minimum(t, T - t) / h
+    parts = (tau**3 - 0.5 * tau**4, 6 * tau - 6 * tau**2, t <= h)
+    for a in parts:
+        a.flags.writeable = False
+    return (*parts, h**2)
+
+
+def _quartic(distance: float, n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(x, ẍ) of :func:`antislip.swing.quartic_x` (the same arithmetic, its shape cached):
+    x = D(τ³ − τ⁴/2) for τ = t/(T/2) ≤ 1, point-mirrored after."""
+    poly_x, poly_a, first, h2 = _quartic_shape(n, dt)
+    x, a = np.empty(n + 1), np.empty(n + 1)
+    _k.quartic(float(distance), poly_x, poly_a, first, h2, x, a)
+    return x, a
+
+
+@functools.lru_cache(maxsize=16)
+def _sole_boxes_of(sole) -> np.ndarray:
+    """:func:`_sole_boxes` of a sole config (cached, read-only)."""
+    poly = sole_polygon(sole)
+    (x0, y0), (x1, y1) = poly.min(axis=0), poly.max(axis=0)
+    boxes = np.array([[x0, x1, y0, y1], [x0, x1, -y1, -y0]])
+    boxes.flags.writeable = False
+    return boxes
+
+
+@functools.lru_cache(maxsize=16)
+def _joint_range(actuators) -> tuple[np.ndarray, np.ndarray]:
+    """The twelve joints' position limits (lower, upper), rad, of an actuators config."""
+    lo, hi = np.array(actuators.per_joint("position_limit_rad"), dtype=float).T.copy()
+    lo.flags.writeable = hi.flags.writeable = False
+    return lo, hi
+
+
 def _moved_swings(tl: Timeline, first: int, xy: np.ndarray) -> SimpleNamespace:
     """The swings and ZMP knots of :func:`antislip.footsteps.move_footholds` (the same
     arithmetic), without the whole walk's static tracks (:func:`_static_window`)."""
@@ -805,9 +847,9 @@ def _flat_hip_and_joints(cfg, window, com: np.ndarray, pos: np.ndarray):
     if _k.ik_pre(com, dz, geo.hip_width, A, B, pos, rx, ry, rz, C, ck, hyp):
         return _hip_and_joints(cfg, window, com, pos)
     knee = np.arccos(ck)
-    arg = np.empty((2, n))
-    _k.ik_alpha(np.sin(knee), C, A, arg)
-    lo, hi = np.array(r.actuators.per_joint("position_limit_rad"), dtype=float).T
+    arg = C  # (C is read first: asin's argument in its place)
+    _k.ik_alpha(knee, C, A, arg)
+    lo, hi = _joint_range(r.actuators)
     q = np.empty((n, 12))
     if _k.ik_joints(knee, np.arcsin(arg), np.arctan2(rx, hyp), np.arctan2(ry, rz), lo, hi, q):
         return _hip_and_joints(cfg, window, com, pos)
@@ -966,12 +1008,10 @@ def _replan_walk_fast(
             if friction:
                 profiles[i] = (np.empty(0), np.empty(0))
             else:
-                qx = quartic_x(new.distance, n_x, dt)
-                profiles[i] = (qx.x, qx.a)
+                profiles[i] = _quartic(new.distance, n_x, dt)
         dyl = float(new.p_to[1] - new.p_from[1])
         if abs(dyl) > 1e-12:
-            q = quartic_x(dyl, n_x, dt)
-            ylat[i] = (q.x, q.a)
+            ylat[i] = _quartic(dyl, n_x, dt)
 
     # the legs' tracks but the x profiles (kept, translated, sideways), filled once
     pos = static.copy()
@@ -1022,11 +1062,19 @@ def _replan_walk_fast(
     mpg = r.m_pend * g
     zp_plan, ca_plan = plan.zmp_pend[sl], plan.com_acc[sl, :2]
     d, xi, dp, dc, dv, da, zmp_pend, com_acc = (np.empty((L, 2)) for _ in range(8))
-    boxes = _sole_boxes(plan)
+    boxes = _sole_boxes_of(r.sole)
 
     def correction() -> np.ndarray:
         """δp, δc, δċ, δc̈ (into dp, dc, dv, da), the corrected pendulum ZMP and CoM
         acceleration (zmp_pend, com_acc) for the round's legs; returns p₀ (2,)."""
+        if not clip_zmp:
+            p0 = np.empty(2)
+            _k.correction(
+                dr, cz, pos, acc, pos_old, acc_old, comp, r.m_leg, g, mpg, a_, b0, b1, d, xi,
+                xi_u, unit, dxi0, dc0, omega, zp_plan, ca_plan, dp, dc, dv, da, zmp_pend,
+                com_acc, p0,
+            )  # fmt: skip
+            return p0
         _k.correction_d(
             dr, cz, pos, acc, pos_old, acc_old, comp, r.m_leg, g, mpg, a_, b0, b1, d, xi
         )
@@ -1181,9 +1229,12 @@ def _replan_walk_fast(
     else:
         pelvis, q = _hip_and_joints(cfg, window, com, pos)
     if moved:
-        from .fastest import _leg_limits
+        if r.description is None:  # (fastest._leg_limits: a bent knee is positive)
+            knee = q[:, [3, 9]]
+        else:
+            from .fastest import _leg_limits
 
-        knee = _leg_limits(cfg)[1] * q[:, [3, 9]]
+            knee = _leg_limits(cfg)[1] * q[:, [3, 9]]
         j, leg = np.unravel_index(int(np.argmin(knee)), knee.shape)
         if knee[j, leg] < cfg.fastest.knee_margin_rad:
             raise InfeasibleGait(
