@@ -362,3 +362,19 @@ def test_the_compiled_replan_walk_moves_the_walk_as_the_numpy_one(plans, monkeyp
             assert all(np.array_equal(getattr(sa, f), getattr(sb, f)) for f in _POINTS)
         assert np.array_equal(ta.p_world_ankle_static, tb.p_world_ankle_static)
         assert np.array_equal(ta.zmp_knots, tb.zmp_knots)
+
+
+def test_a_replan_keeps_its_arrays_through_the_next(plans):
+    """The compiled path reuses its scratch buffers from call to call: nothing it returns
+    may be one of them."""
+    p = plans[1]
+    calls = _bench_calls(p, 12, np.random.default_rng(11), "moved")
+    kept = []
+    for t, state, fh in calls:
+        f = _replan_or_error(p, t, state, fh, horizon=2)
+        if not isinstance(f, AntislipError):
+            kept.append((f, {n: getattr(f, n).copy() for n in SERIES}))
+    assert len(kept) > 3
+    for f, arrays in kept:
+        for name, a in arrays.items():
+            assert np.array_equal(getattr(f, name), a), name

@@ -66,14 +66,13 @@ def correction_d(
                     if dpos != 0.0 or dacc != 0.0:  # (else it adds an exact zero)
                         v = v + m_leg * (pos[leg, j, 2] * dacc - (g + acc[leg, j, 2]) * dpos) / mpg
             d[j, ax] = v
-    col = np.empty(n)
-    out = np.empty(n)
-    for ax in range(2):
-        for j in range(n):
-            col[j] = d[j, ax]
-        backward(col, col[n - 1], a, b0, b1, out)
-        for j in range(n):
-            xi[j, ax] = out[j]
+    for ax in range(2):  # backward(), on the columns
+        last = a * d[n - 1, ax] + (b0 + b1) * d[n - 1, ax]
+        xi[n - 1, ax] = last
+        y = last
+        for j in range(n - 2, -1, -1):
+            y = (b0 * d[j, ax] + b1 * d[j + 1, ax]) + a * y
+            xi[j, ax] = y
 
 
 @numba.njit(cache=True)
@@ -207,7 +206,7 @@ def sole_excess(pos, support, boxes, zref, unit, p0x, p0y, cz, n):  # pragma: no
 def finish(
     com_p, vel_p, acc_p, dc, dv, da, dp, unit, p0x, p0y, cz, zref_new, zpr_p, zp_p, zm_off,
     pos, acc, sw_a, sw_b, sw_leg, sw_sup, m_leg, m_pend, g, dmb, tf, ss, com, vel, acc3,
-    zmp_ref, zpr, zpn, mz_pend, mz_3m, mz_req, zmp_3m, zmp_model,
+    zmp_ref, zpr, zpn, mz_pend, mz_3m, mz_req, zmp_3m, zmp_model, ox, oy, legs,
 ):  # fmt: skip  # pragma: no cover - compiled
     """The corrected walk's samples (the plan's plus the correction), its yaw moment Eq. 9
     about O (the support ankle; the ankles' midpoint in double support) as
@@ -229,10 +228,8 @@ def finish(
             zmp_ref[j, ax] = zref_new[j, ax] + unit[j] * p0 / cz[j]
             zpr[j, ax] = zpr_p[j, ax] + dp[j, ax]
             zpn[j, ax] = zp_p[j, ax] + dp[j, ax]
-    ox = np.empty(n)
-    oy = np.empty(n)
-    legs = np.zeros(n)
-    for j in range(n):
+    for j in range(n):  # (ox, oy, legs: scratch (n,))
+        legs[j] = 0.0
         ox[j] = 0.5 * (pos[0, j, 0] + pos[1, j, 0])
         oy[j] = 0.5 * (pos[0, j, 1] + pos[1, j, 1])
     for i in range(sw_a.size):
@@ -301,12 +298,11 @@ def ik_pre(com, dz, hip_width, A, B, pos, rx, ry, rz, C, ck, hyp):  # pragma: no
 
 
 @numba.njit(cache=True)
-def ik_alpha(knee, C, A, out):  # pragma: no cover - compiled
-    """asin's argument of ``leg_ik``: A sin(knee) / C clipped to [−1, 1] (libm's sine is
-    numpy's here); out may be C."""
+def ik_alpha(sin_knee, C, A, out):  # pragma: no cover - compiled
+    """asin's argument of ``leg_ik``: A sin(knee) / C clipped to [−1, 1]; out may be C."""
     for leg in range(2):
         for j in range(C.shape[1]):
-            out[leg, j] = min(max(A * np.sin(knee[leg, j]) / C[leg, j], -1.0), 1.0)
+            out[leg, j] = min(max(A * sin_knee[leg, j] / C[leg, j], -1.0), 1.0)
 
 
 @numba.njit(cache=True)

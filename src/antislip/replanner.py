@@ -56,6 +56,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import threading
 from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
@@ -701,6 +702,30 @@ def _replan_walk_plain(
     return Replanned(frag, k, tl2)
 
 
+class _Scratch(threading.local):
+    """Each thread's reused buffers for a replan's temporaries (the rounds' arrays, the IK's),
+    never part of what it returns: a fresh ~1 MB a call was mostly page faults."""
+
+    def __init__(self) -> None:
+        self.flat = np.empty(0)
+
+    def take(self, *shapes: tuple[int, ...]) -> list[np.ndarray]:
+        """Contiguous arrays of these shapes, one after another in one buffer (their values
+        are whatever the last call left)."""
+        sizes = [math.prod(sh) for sh in shapes]
+        if self.flat.size < sum(sizes):
+            self.flat = np.empty(2 * sum(sizes))
+        out, at = [], 0
+        for sh, n in zip(shapes, sizes):
+            out.append(self.flat[at : at + n].reshape(sh))
+            at += n
+        return out
+
+
+_SCRATCH = _Scratch()
+_IK_SCRATCH = _Scratch()
+
+
 @functools.lru_cache(maxsize=64)
 def _quartic_shape(n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """:func:`antislip.swing.quartic_x`'s parts that do not depend on the travel D:
@@ -842,16 +867,17 @@ def _flat_hip_and_joints(cfg, window, com: np.ndarray, pos: np.ndarray):
     geo = r.geometry
     n = com.shape[0]
     dz = r.com_height - geo.hip_height
-    rx, ry, rz, C, ck, hyp = (np.empty((2, n)) for _ in range(6))
+    rx, ry, rz, C, ck, hyp, knee, sk, a1, a2 = _IK_SCRATCH.take(*[(2, n)] * 10)
     A, B = geo.thigh_length, geo.shank_length
     if _k.ik_pre(com, dz, geo.hip_width, A, B, pos, rx, ry, rz, C, ck, hyp):
         return _hip_and_joints(cfg, window, com, pos)
-    knee = np.arccos(ck)
-    arg = C  # (C is read first: asin's argument in its place)
-    _k.ik_alpha(knee, C, A, arg)
+    np.arccos(ck, out=knee)
+    _k.ik_alpha(np.sin(knee, out=sk), C, A, C)  # (asin's argument in C's place)
+    np.arcsin(C, out=ck)
     lo, hi = _joint_range(r.actuators)
     q = np.empty((n, 12))
-    if _k.ik_joints(knee, np.arcsin(arg), np.arctan2(rx, hyp), np.arctan2(ry, rz), lo, hi, q):
+    np.arctan2(rx, hyp, out=a1)
+    if _k.ik_joints(knee, ck, a1, np.arctan2(ry, rz, out=a2), lo, hi, q):
         return _hip_and_joints(cfg, window, com, pos)
     return com - np.array([0.0, 0.0, dz]), q
 
@@ -958,23 +984,29 @@ def _replan_walk_fast(
     friction = gait.swing_x == "friction"
     tol = pl.mpend_tol if mpend_tol_nm is None else float(mpend_tol_nm)
     margin = tol if friction else 0.0
-    pos_old = np.stack([plan.ankle_left[sl], plan.ankle_right[sl]])
-    acc_old = np.stack([plan.ankle_acc_left[sl], plan.ankle_acc_right[sl]])
+    pos_old, acc_old, d, xi, dp, dc, dv, da, zmp_pend, com_acc, dr, cz, unit, xi_u, d_mb = (
+        _SCRATCH.take(*[(2, L, 3)] * 2, *[(L, 2)] * 9, *[(L,)] * 4)
+    )
+    pos_old[0], pos_old[1] = plan.ankle_left[sl], plan.ankle_right[sl]
+    acc_old[0], acc_old[1] = plan.ankle_acc_left[sl], plan.ankle_acc_right[sl]
     zmp_ref_old = plan.zmp_ref[sl]
     zmp_ref_new = reference_zmp(plan.t[sl], tl2.zmp_knots) if moved else zmp_ref_old
     has_mb = plan.mz_three_mass is not None
-    d_mb = plan.mz_required[sl] - plan.mz_three_mass[sl] if has_mb else np.zeros(L)
+    if has_mb:
+        np.subtract(plan.mz_required[sl], plan.mz_three_mass[sl], out=d_mb)
+    else:
+        d_mb[:] = 0.0
     if isinstance(tl2, Timeline):
         static = tl2.p_world_ankle_static[:, sl]
     else:
         static = _static_window(tl2.swings, tl.p_world_ankle_static[:, 0], n_all, k, e)
     comp = bool(gait.zmp_compensation)
     if comp:
-        cz = 1.0 + (r.m_leg * (g + acc_old[0, :, 2]) + r.m_leg * (g + acc_old[1, :, 2])) / (
+        cz[:] = 1.0 + (r.m_leg * (g + acc_old[0, :, 2]) + r.m_leg * (g + acc_old[1, :, 2])) / (
             r.m_pend * g
         )
     else:
-        cz = np.ones(L)
+        cz[:] = 1.0
     in_window = [i for i, sw in enumerate(swings) if sw.k0 < e and sw.k0 + sw.n > k]
     solvable = [i for i in in_window if i >= free and i <= last]
     s0 = {i: tl2.swings[i].k0 for i in solvable}
@@ -1051,17 +1083,15 @@ def _replan_walk_fast(
     wdt = omega * dt
     b_lin = (1.0 - a_ * (1.0 + wdt)) / wdt
     b0, b1 = (1.0 - a_) - b_lin, b_lin
-    unit = np.exp(-kgain * dt * np.arange(L))
+    np.exp(-kgain * dt * np.arange(L), out=unit)
     tail_unit = math.exp(-kgain * dt * L) * omega / (omega + kgain)
-    xi_u = np.empty(L)
     _k.backward(unit, tail_unit, a_, b0, b1, xi_u)
     support_out = plan.support[k:k1]
     dxi0 = (c0 - plan.com[k, :2]) + (v0 - plan.com_vel[k, :2]) / omega
     dc0 = c0 - plan.com[k, :2]
-    dr = zmp_ref_new - zmp_ref_old
+    np.subtract(zmp_ref_new, zmp_ref_old, out=dr)
     mpg = r.m_pend * g
     zp_plan, ca_plan = plan.zmp_pend[sl], plan.com_acc[sl, :2]
-    d, xi, dp, dc, dv, da, zmp_pend, com_acc = (np.empty((L, 2)) for _ in range(8))
     boxes = _sole_boxes_of(r.sole)
 
     def correction() -> np.ndarray:
@@ -1195,6 +1225,7 @@ def _replan_walk_fast(
         if plan.zmp_three_mass is not None
         else np.zeros((n_out, 2))
     )
+    ox, oy, legs = _IK_SCRATCH.take((n_out,), (n_out,), (n_out,))
     ratio, j_max = _k.finish(
         plan.com[k:k1], plan.com_vel[k:k1], plan.com_acc[k:k1], dc, dv, da, dp, unit,
         p0[0], p0[1], cz, zmp_ref_new, plan.zmp_pend_ref[k:k1], plan.zmp_pend[k:k1], zm_off,
@@ -1203,7 +1234,7 @@ def _replan_walk_fast(
         np.array([w[2] for w in legs_w], dtype=np.int64),
         np.array([w[3] for w in legs_w]).reshape(-1, 3), r.m_leg, r.m_pend, g, d_mb, tf, ss,
         com, com_vel, com_acc3, zmp_ref, zmp_pend_ref, zmp_pend_new, mz_pend_all, mz_3m,
-        mz_required, zmp_3m, zmp_model,
+        mz_required, zmp_3m, zmp_model, ox, oy, legs,
     )  # fmt: skip
     pos, acc = pos[:, :n_out], acc[:, :n_out]
     worst, _ = _k.sole_excess(pos, support, boxes, zmp_ref_new, unit, p0[0], p0[1], cz, n_out)
