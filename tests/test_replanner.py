@@ -305,13 +305,29 @@ def test_the_compiled_rounds_replan_as_the_numpy_ones(plans, monkeypatch, case, 
     """``replanner._FAST`` (the compiled rounds) against the numpy rounds it replaced: the
     same error type and message where one raises, else the same walk to rounding (CoM 1e-9 m,
     joints 1e-9 rad) and the same rounds and re-solved swings."""
-    import antislip.replanner as rp
-
     p = plans[case]
     calls = _bench_calls(p, n, np.random.default_rng(7 + case), variant)
+    raised = _compare_fast_and_plain(p, calls, kw, monkeypatch)
+    assert variant == "planned" or case == 3 or raised > 0  # the error paths were compared
+
+
+def test_the_compiled_rounds_replan_a_multibody_plan_as_the_numpy_ones(monkeypatch):
+    """The same with the multibody model's corrections carried over (ZMP and yaw moment)."""
+    p = plan(load_config().with_overrides({"planner.model": "multibody"}), case=1)
+    rng = np.random.default_rng(5)
+    calls = _bench_calls(p, 60, rng, "perturbed") + _bench_calls(p, 40, rng, "moved")
+    assert _compare_fast_and_plain(p, calls, {"horizon": 2}, monkeypatch) > 0
+
+
+def _compare_fast_and_plain(p, calls, kw, monkeypatch) -> int:
+    """Replan each call with and without ``replanner._FAST`` and compare; how many raised."""
+    import antislip.replanner as rp
+
+    monkeypatch.setattr(rp, "_FAST", True)
     got = [_replan_or_error(p, *c, **kw) for c in calls]
     monkeypatch.setattr(rp, "_FAST", False)
     want = [_replan_or_error(p, *c, **kw) for c in calls]
+    monkeypatch.setattr(rp, "_FAST", True)
     raised = 0
     for a, b in zip(got, want):
         if isinstance(b, AntislipError):
@@ -332,7 +348,7 @@ def test_the_compiled_rounds_replan_as_the_numpy_ones(plans, monkeypatch, case, 
             assert all(np.array_equal(getattr(sa, f), getattr(sb, f)) for f in _POINTS)
         assert np.array_equal(ta.p_world_ankle_static, tb.p_world_ankle_static)
         assert np.array_equal(ta.zmp_knots, tb.zmp_knots)
-    assert variant == "planned" or case == 3 or raised > 0  # the error paths were compared
+    return raised
 
 
 _POINTS = ("p_from", "p_to", "p_support")
