@@ -8,9 +8,10 @@ per axis, footholds kept; and the same with the next foothold that may move (the
 air, or the next) moved back by |N(0, 2 cm)| and outward by |N(0, 1 cm)| (this walk sits on the
 slip limit: a longer step is refused). Prints the median and the 99th percentile of each, over
 all calls and over those that returned a plan, and how often a replan raised (a swing that the
-yaw limit cannot re-time in the time left, a foothold out of reach).
+yaw limit cannot re-time in the time left, a foothold out of reach). ``--plain`` times the
+numpy rounds the compiled ones replaced (``replanner._FAST = False``, the tests' reference).
 
-    python benchmarks/bench_replan.py [--calls 2000] [--seed 1]
+    python benchmarks/bench_replan.py [--calls 2000] [--seed 1] [--plain]
 """
 
 from __future__ import annotations
@@ -58,11 +59,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--plain", action="store_true", help="the numpy rounds (_FAST = False)")
     args = ap.parse_args()
+    if args.plain:
+        import antislip.replanner as rp
+
+        rp._FAST = False
     cfg = antislip.load_config()
     p = antislip.plan(cfg, case=1)
     print(f"antislip from {antislip.__file__}")
     print(f"plan: case 1, {p.t.size} samples, cycle {p.summary['cycle_s']:.4f} s")
+    if args.plain:
+        print("replan: the numpy rounds (--plain)")
     rng = np.random.default_rng(args.seed)
     _run(p, 20, rng, "perturbed")  # warm the caches (gains, lfilter)
     for label, variant in (

@@ -49,6 +49,19 @@ three-mass model.
 
 ``horizon`` swings limit the returned samples and the swings solved (the control-rate use); the
 rest of the walk beyond them is assumed translated with the last foothold's change.
+
+At control rate (``bench_replan.py``: ~1 200 samples, 3–5 rounds) the cost was numpy's
+overhead, so the rounds are compiled (:mod:`antislip._replan_kernels`, numba): per round one
+call for δp (Eq. 31's change), p₀ and the two recursions, one per swing for M_z^pend and the
+bounds of Eq. 24, and the solves (bang-coast-bang, the least-acceleration swing in the air);
+then one for the corrected walk's yaw moment and three-mass ZMP, and the flat-foot IK's
+arithmetic around numpy's own arcs (so the same joints). The legs' tracks are filled once
+per call (a round rewrites only the re-solved swings' x), the temporaries are per-thread
+scratch buffers, and :func:`replan` builds a moved foothold's static tracks over the window
+only (:func:`replan_walk` still returns the walk's timeline). Each kernel keeps the numpy
+code's order of operations; ``_FAST = False`` runs the numpy rounds
+(:func:`_replan_walk_plain`), which the tests compare against: the same errors, the same rounds,
+CoM and joints within ~1e-15 (the least-acceleration swing's Newton steps round differently).
 """
 
 from __future__ import annotations
@@ -969,9 +982,9 @@ def _replan_walk_fast(
         else [
             i
             for i in range(first, len(swings))
-            if not (
-                np.array_equal(tl2.swings[i].p_to, swings[i].p_to)
-                and np.array_equal(tl2.swings[i].p_from, swings[i].p_from)
+            if not (  # (np.array_equal of the two points)
+                tl2.swings[i].p_to.tolist() == swings[i].p_to.tolist()
+                and tl2.swings[i].p_from.tolist() == swings[i].p_from.tolist()
             )
         ]
     )
