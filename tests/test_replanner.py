@@ -394,3 +394,23 @@ def test_a_replan_keeps_its_arrays_through_the_next(plans):
     for f, arrays in kept:
         for name, a in arrays.items():
             assert np.array_equal(getattr(f, name), a), name
+
+
+def test_the_compiled_replan_names_a_foothold_out_of_reach_as_the_numpy_one(plans, monkeypatch):
+    """Footholds moved ever farther (the quartic swing: no yaw limit stops them first): the
+    knee's margin, then the leg's reach, the same errors as the numpy rounds'."""
+    p = plans[3]
+    sw = p.timeline.swings
+    k = sw[2].k0 + sw[2].n
+    nxt = sw[3]
+    out = 1.0 if nxt.leg == 0 else -1.0
+    state = CoMState(p.com[k, :2], p.com_vel[k, :2])
+    calls = [
+        (float(p.t[k]), state, [[nxt.p_to[0] + dx, nxt.p_to[1] + out * dy]])
+        for dy in (0.1,)
+        for dx in [0.0, 0.04, *np.linspace(0.07, 0.08, 11), 0.1, 0.3]
+    ]
+    _compare_fast_and_plain(p, calls, {"horizon": 2}, monkeypatch)
+    errors = {type(_replan_or_error(p, *c, horizon=2)).__name__ for c in calls}
+    limits = {getattr(_replan_or_error(p, *c, horizon=2), "limit", "") for c in calls}
+    assert "UnreachablePose" in errors and any("knee" in s for s in limits), (errors, limits)

@@ -1272,13 +1272,13 @@ def _replan_walk_fast(
         pelvis, q = _flat_hip_and_joints(cfg, window, com, pos)
     else:
         pelvis, q = _hip_and_joints(cfg, window, com, pos)
-    if moved:
-        if r.description is None:  # (fastest._leg_limits: a bent knee is positive)
-            knee = q[:, [3, 9]]
-        else:
-            from .fastest import _leg_limits
+    if moved and (
+        r.description is not None  # (fastest._leg_limits: the three-mass knee bends positive)
+        or min(q[:, 3].min(), q[:, 9].min()) < cfg.fastest.knee_margin_rad
+    ):
+        from .fastest import _leg_limits
 
-            knee = _leg_limits(cfg)[1] * q[:, [3, 9]]
+        knee = _leg_limits(cfg)[1] * q[:, [3, 9]]
         j, leg = np.unravel_index(int(np.argmin(knee)), knee.shape)
         if knee[j, leg] < cfg.fastest.knee_margin_rad:
             raise InfeasibleGait(
