@@ -24,6 +24,7 @@ __all__ = [
     "ik_joints",
     "ik_pre",
     "least_acceleration",
+    "max_abs_diff",
     "motion",
     "quartic",
     "sole_excess",
@@ -500,3 +501,15 @@ def bang_coast_bang(a_up, a_dn, d, dt, u, v, x, t1, tau, d_max, a):  # pragma: n
             a[r, j] = u[r, j]
         a[r, n] = 0.0
     return True
+
+
+@numba.njit(cache=True)
+def max_abs_diff(a, b):  # pragma: no cover - compiled
+    """max |a − b| (``float(np.max(np.abs(a − b)))``, NaN too; a and b not empty)."""
+    m = abs(a[0] - b[0])
+    for j in range(a.size):
+        d = abs(a[j] - b[j])
+        if d != d:
+            return d
+        m = max(m, d)
+    return m

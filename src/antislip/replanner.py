@@ -724,13 +724,13 @@ class _Scratch(threading.local):
 
     def take(self, *shapes: tuple[int, ...]) -> list[np.ndarray]:
         """Contiguous arrays of these shapes, one after another in one buffer (their values
-        are whatever the last call left)."""
+        are whatever the last call left); a shape (m, ...) gives m arrays (...) unpacked."""
         sizes = [math.prod(sh) for sh in shapes]
         if self.flat.size < sum(sizes):
             self.flat = np.empty(2 * sum(sizes))
         out, at = [], 0
         for sh, n in zip(shapes, sizes):
-            out.append(self.flat[at : at + n].reshape(sh))
+            out.extend(self.flat[at : at + n].reshape(sh))
             at += n
         return out
 
@@ -880,7 +880,7 @@ def _flat_hip_and_joints(cfg, window, com: np.ndarray, pos: np.ndarray):
     geo = r.geometry
     n = com.shape[0]
     dz = r.com_height - geo.hip_height
-    rx, ry, rz, C, ck, hyp, knee, sk, a1, a2 = _IK_SCRATCH.take(*[(2, n)] * 10)
+    rx, ry, rz, C, ck, hyp, knee, sk, a1, a2 = _IK_SCRATCH.take((10, 2, n))
     A, B = geo.thigh_length, geo.shank_length
     if _k.ik_pre(com, dz, geo.hip_width, A, B, pos, rx, ry, rz, C, ck, hyp):
         return _hip_and_joints(cfg, window, com, pos)
@@ -998,7 +998,7 @@ def _replan_walk_fast(
     tol = pl.mpend_tol if mpend_tol_nm is None else float(mpend_tol_nm)
     margin = tol if friction else 0.0
     pos_old, acc_old, d, xi, dp, dc, dv, da, zmp_pend, com_acc, dr, cz, unit, xi_u, d_mb = (
-        _SCRATCH.take(*[(2, L, 3)] * 2, *[(L, 2)] * 9, *[(L,)] * 4)
+        _SCRATCH.take((2, 2, L, 3), (9, L, 2), (4, L))
     )
     pos_old[0], pos_old[1] = plan.ankle_left[sl], plan.ankle_right[sl]
     acc_old[0], acc_old[1] = plan.ankle_acc_left[sl], plan.ankle_acc_right[sl]
@@ -1178,9 +1178,7 @@ def _replan_walk_fast(
             mzp[i] = mz
             bounds[i] = (up, dn, check, hit)
         if mz_prev is not None:
-            change = max(
-                (float(np.max(np.abs(mzp[i] - mz_prev[i]))) for i in solved_any), default=0.0
-            )
+            change = max((_k.max_abs_diff(mzp[i], mz_prev[i]) for i in solved_any), default=0.0)
         if rounds > pl.mpend_iterations:
             raise InfeasibleGait(
                 "yaw friction (Eq. 24): replan's M_z^pend fixed point did not converge",
@@ -1238,7 +1236,7 @@ def _replan_walk_fast(
         if plan.zmp_three_mass is not None
         else np.zeros((n_out, 2))
     )
-    ox, oy, legs = _IK_SCRATCH.take((n_out,), (n_out,), (n_out,))
+    ox, oy, legs = _IK_SCRATCH.take((3, n_out))
     ratio, j_max = _k.finish(
         plan.com[k:k1], plan.com_vel[k:k1], plan.com_acc[k:k1], dc, dv, da, dp, unit,
         p0[0], p0[1], cz, zmp_ref_new, plan.zmp_pend_ref[k:k1], plan.zmp_pend[k:k1], zm_off,
@@ -1290,7 +1288,7 @@ def _replan_walk_fast(
                 "foothold is out of reach",
             )
     sub = [
-        dataclasses.replace(sw, k0=sw.k0 - k)
+        Swing(sw.leg, sw.k0 - k, sw.n, sw.p_from, sw.p_to, sw.p_support)  # (dataclasses.replace)
         for i, sw in enumerate(tl2.swings)
         if i >= free and sw.k0 + sw.n < k1
     ]
