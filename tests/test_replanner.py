@@ -299,6 +299,8 @@ def _replan_or_error(p, t, state, fh, **kw):
         (1, "perturbed", 40, {"horizon": 2, "clip_zmp": True}),
         (1, "moved", 20, {"horizon": None}),
         (3, "moved", 60, {"horizon": 2}),
+        (2, "moved", 60, {"horizon": 2}),  # (no compensation)
+        (4, "moved", 40, {"horizon": 2}),
     ],
 )
 def test_the_compiled_rounds_replan_as_the_numpy_ones(plans, monkeypatch, case, variant, n, kw):
@@ -308,7 +310,7 @@ def test_the_compiled_rounds_replan_as_the_numpy_ones(plans, monkeypatch, case, 
     p = plans[case]
     calls = _bench_calls(p, n, np.random.default_rng(7 + case), variant)
     raised = _compare_fast_and_plain(p, calls, kw, monkeypatch)
-    assert variant == "planned" or case == 3 or raised > 0  # the error paths were compared
+    assert variant == "planned" or case in (3, 4) or raised > 0  # the error paths compared
 
 
 def test_the_compiled_rounds_replan_a_multibody_plan_as_the_numpy_ones(monkeypatch):
