@@ -416,3 +416,11 @@ def test_the_compiled_replan_names_a_foothold_out_of_reach_as_the_numpy_one(plan
     errors = {type(_replan_or_error(p, *c, horizon=2)).__name__ for c in calls}
     limits = {getattr(_replan_or_error(p, *c, horizon=2), "limit", "") for c in calls}
     assert "UnreachablePose" in errors and any("knee" in s for s in limits), (errors, limits)
+
+
+@pytest.mark.parametrize("src", ("examples/romeo.yaml", "examples/g1.yaml"))
+def test_the_compiled_rounds_replan_a_described_robot_as_the_numpy_ones(src, monkeypatch):
+    p = plan(load_config(ROOT / src), case=1)
+    rng = np.random.default_rng(2)
+    calls = _bench_calls(p, 40, rng, "perturbed") + _bench_calls(p, 30, rng, "moved")
+    assert _compare_fast_and_plain(p, calls, {"horizon": 2}, monkeypatch) > 0
