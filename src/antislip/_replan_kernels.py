@@ -28,7 +28,9 @@ __all__ = [
     "motion",
     "quartic",
     "sole_excess",
+    "static_window",
     "swing_bounds",
+    "translated",
 ]
 
 
@@ -513,3 +515,38 @@ def max_abs_diff(a, b):  # pragma: no cover - compiled
             return d
         m = max(m, d)
     return m
+
+
+@numba.njit(cache=True)
+def static_window(start, legs, td, p_to, n, a, out):  # pragma: no cover - compiled
+    """Samples [a, a + len) of ``footsteps._static_tracks``: each foot (rows of out) at
+    ``start`` until its first touch-down td (of the swings of that leg, in order), then at
+    each foothold p_to until its next touch-down (the last one to the walk's end n)."""
+    m = out.shape[1]
+    for leg in range(2):
+        for j in range(m):
+            for c in range(3):
+                out[leg, j, c] = start[leg, c]
+        for i in range(legs.size):
+            if legs[i] != leg:
+                continue
+            nxt = n
+            for i2 in range(i + 1, legs.size):
+                if legs[i2] == leg:
+                    nxt = td[i2]
+                    break
+            lo = max(td[i], a)
+            hi = min(nxt, a + m)
+            for j in range(lo, hi):
+                for c in range(3):
+                    out[leg, j - a, c] = p_to[i, c]
+
+
+@numba.njit(cache=True)
+def translated(pos, pos_old, acc, acc_old, a, b, shift):  # pragma: no cover - compiled
+    """A swing kept, translated by ``shift`` over samples [a, b): its old positions plus the
+    shift, its old accelerations (one leg's (L, 3) tracks)."""
+    for j in range(a, b):
+        for c in range(3):
+            pos[j, c] = pos_old[j, c] + shift[c]
+            acc[j, c] = acc_old[j, c]

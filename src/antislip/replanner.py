@@ -804,16 +804,13 @@ def _moved_swings(tl: Timeline, first: int, xy: np.ndarray) -> SimpleNamespace:
 
 def _static_window(swings, start: np.ndarray, n: int, a: int, b: int) -> np.ndarray:
     """Samples [a, b) of ``footsteps._static_tracks(swings, start, n)``: each foot at its
-    foothold from its touch-down until its next one, m."""
+    foothold from its touch-down until its next one, m (compiled: numpy's broadcast of a
+    point over a track was most of its cost)."""
+    legs = np.array([sw.leg for sw in swings], dtype=np.int64)
+    td = np.array([sw.k0 + sw.n for sw in swings], dtype=np.int64)
+    p_to = np.array([sw.p_to for sw in swings])
     ankles = np.empty((2, b - a, 3))
-    for leg in (0, 1):
-        ankles[leg] = start[leg]
-        lands = [sw for sw in swings if sw.leg == leg]
-        for sw, nxt in zip(lands, lands[1:] + [None]):
-            lo = max(sw.k0 + sw.n, a)
-            hi = min(n if nxt is None else nxt.k0 + nxt.n, b)
-            if hi > lo:
-                ankles[leg, lo - a : hi - a] = sw.p_to
+    _k.static_window(np.ascontiguousarray(start), legs, td, p_to, n, a, ankles)
     return ankles
 
 
@@ -1066,8 +1063,8 @@ def _replan_walk_fast(
         sw, new = swings[i], tl2.swings[i]
         a0, a1 = max(sw.k0, k), min(sw.k0 + sw.n + 1, e)
         w = slice(a0 - k, a1 - k)
-        pos[sw.leg, w] = pos_old[sw.leg, w] + (new.p_to - sw.p_to)
-        acc[sw.leg, w] = acc_old[sw.leg, w]
+        _k.translated(pos[sw.leg], pos_old[sw.leg], acc[sw.leg], acc_old[sw.leg], w.start,
+                      w.stop, new.p_to - sw.p_to)  # fmt: skip
         if i in s0:
             wins[i] = (sw.leg, w, slice(s0[i] - k, kx[i] - k + 1))
         if i in ylat:
