@@ -17,6 +17,7 @@ from .swing import _UNIT, _bang_coast_bang_rows
 __all__ = [
     "backward",
     "bang_coast_bang",
+    "compensation_factor",
     "correction",
     "correction_d",
     "finish",
@@ -31,6 +32,7 @@ __all__ = [
     "static_window",
     "swing_bounds",
     "translated",
+    "x_profile",
 ]
 
 
@@ -274,17 +276,22 @@ def finish(
 
 
 @numba.njit(cache=True)
-def ik_pre(com, dz, hip_width, A, B, pos, rx, ry, rz, C, ck, hyp):  # pragma: no cover - compiled
+def ik_pre(com, dz, hip_width, A, B, pos, rx, ry, rz, C, ck, hyp, pelvis):  # noqa: E501 # pragma: no cover - compiled
     """The arithmetic of ``kinematics.leg_ik`` before its first arc cosine, for the
     three-mass robot of ``planner._hip_and_joints`` (upright trunk, flat feet; the hips at the
     pelvis, the CoM less dz, ± hip_width / 2 in y), both legs (rows): r = hip − ankle,
-    C = |r|, the knee's cosine (C² − A² − B²) / 2AB clipped to [−1, 1], sgn(r_z)·√(r_y² + r_z²).
+    C = |r|, the knee's cosine (C² − A² − B²) / 2AB clipped to [−1, 1], sgn(r_z)·√(r_y² + r_z²),
+    and the pelvis (the CoM less dz).
     The transcendentals stay numpy's (its SIMD arcs round differently from libm's).
     Returns whether a pose is out of reach (C > A + B; the caller raises the named error)."""
     n = com.shape[0]
     reach = A + B
     AA, BB, AB2 = A * A, B * B, 2.0 * A * B
     far = False
+    for j in range(n):
+        pelvis[j, 0] = com[j, 0] - 0.0
+        pelvis[j, 1] = com[j, 1] - 0.0
+        pelvis[j, 2] = com[j, 2] - dz
     for leg in range(2):
         side = (1.0 if leg == 0 else -1.0) * hip_width / 2
         for j in range(n):
@@ -550,3 +557,26 @@ def translated(pos, pos_old, acc, acc_old, a, b, shift):  # pragma: no cover - c
         for c in range(3):
             pos[j, c] = pos_old[j, c] + shift[c]
             acc[j, c] = acc_old[j, c]
+
+
+@numba.njit(cache=True)
+def x_profile(pos, acc, w0, w1, wx0, x_to, x_base, x, a):  # pragma: no cover - compiled
+    """A re-solved swing's x over its samples [w0, w1) of one leg's (L, 3) tracks: the foothold
+    x_to, the profile x_base + x with its ẍ from wx0 on (x's length), at rest elsewhere."""
+    for j in range(w0, w1):
+        pos[j, 0] = x_to
+        acc[j, 0] = 0.0
+    for j in range(x.size):
+        pos[wx0 + j, 0] = x_base + x[j]
+        acc[wx0 + j, 0] = a[j]
+
+
+@numba.njit(cache=True)
+def compensation_factor(acc, m_leg, g, mpg, comp, cz):  # pragma: no cover - compiled
+    """Eq. 31's factor of the whole-robot reference, c_z = 1 + Σᵢ mᵢ (g + z̈ᵢ) / (m_pend g)
+    over both legs (acc (2, L, 3)); 1 without ``comp``."""
+    for j in range(cz.size):
+        if comp:
+            cz[j] = 1.0 + (m_leg * (g + acc[0, j, 2]) + m_leg * (g + acc[1, j, 2])) / mpg
+        else:
+            cz[j] = 1.0

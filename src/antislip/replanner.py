@@ -879,7 +879,8 @@ def _flat_hip_and_joints(cfg, window, com: np.ndarray, pos: np.ndarray):
     dz = r.com_height - geo.hip_height
     rx, ry, rz, C, ck, hyp, knee, sk, a1, a2 = _IK_SCRATCH.take((10, 2, n))
     A, B = geo.thigh_length, geo.shank_length
-    if _k.ik_pre(com, dz, geo.hip_width, A, B, pos, rx, ry, rz, C, ck, hyp):
+    pelvis = np.empty((n, 3))
+    if _k.ik_pre(com, dz, geo.hip_width, A, B, pos, rx, ry, rz, C, ck, hyp, pelvis):
         return _hip_and_joints(cfg, window, com, pos)
     np.arccos(ck, out=knee)
     _k.ik_alpha(np.sin(knee, out=sk), C, A, C)  # (asin's argument in C's place)
@@ -889,7 +890,7 @@ def _flat_hip_and_joints(cfg, window, com: np.ndarray, pos: np.ndarray):
     np.arctan2(rx, hyp, out=a1)
     if _k.ik_joints(knee, ck, a1, np.arctan2(ry, rz, out=a2), lo, hi, q):
         return _hip_and_joints(cfg, window, com, pos)
-    return com - np.array([0.0, 0.0, dz]), q
+    return pelvis, q
 
 
 def _replan_walk_fast(
@@ -1011,12 +1012,7 @@ def _replan_walk_fast(
     else:
         static = _static_window(tl2.swings, tl.p_world_ankle_static[:, 0], n_all, k, e)
     comp = bool(gait.zmp_compensation)
-    if comp:
-        cz[:] = 1.0 + (r.m_leg * (g + acc_old[0, :, 2]) + r.m_leg * (g + acc_old[1, :, 2])) / (
-            r.m_pend * g
-        )
-    else:
-        cz[:] = 1.0
+    _k.compensation_factor(acc_old, r.m_leg, g, r.m_pend * g, comp, cz)
     in_window = [i for i, sw in enumerate(swings) if sw.k0 < e and sw.k0 + sw.n > k]
     solvable = [i for i in in_window if i >= free and i <= last]
     s0 = {i: tl2.swings[i].k0 for i in solvable}
@@ -1083,10 +1079,10 @@ def _replan_walk_fast(
         for i, (x, a) in profiles.items():
             if x.size:
                 leg, w, wx = wins[i]
-                pos[leg, w, 0] = tl2.swings[i].p_to[0]
-                pos[leg, wx, 0] = x_base[i] + x
-                acc[leg, w, 0] = 0.0
-                acc[leg, wx, 0] = a
+                _k.x_profile(
+                    pos[leg], acc[leg], w.start, w.stop, wx.start, tl2.swings[i].p_to[0],
+                    x_base[i], x, a,
+                )  # fmt: skip
 
     omega = _omega(plan)
     a_ = math.exp(-omega * dt)
