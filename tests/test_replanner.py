@@ -259,3 +259,168 @@ def test_splice_of_a_replan_from_the_planned_state_is_the_plan(plans):
     w = window(s, 3000, 3600)
     assert np.array_equal(w.q, p.q[3000:3600]) and w.t.size == 600
     assert all(0 <= sw.k0 and sw.k0 + sw.n < 600 for sw in w.timeline.swings)
+
+
+def _bench_calls(p, n, rng, variant):
+    """The calls of benchmarks/bench_replan.py: (t, state, footholds) at random samples from
+    the first lift-off to the last touch-down, the state perturbed, the next foothold moved."""
+    sw = p.timeline.swings
+    n_land = landing_samples(p.config.gait.landing_time, p.dt)
+    calls = []
+    for _ in range(n):
+        k = int(rng.integers(sw[0].k0, sw[-1].k0 + sw[-1].n))
+        c, v = p.com[k, :2].copy(), p.com_vel[k, :2].copy()
+        if variant != "planned":
+            c += rng.normal(0.0, 0.005, 2)
+            v += rng.normal(0.0, 0.03, 2)
+        fh = None
+        nxt = next((s for s in sw if s.k0 + s.n - n_land > k), None)
+        if variant == "moved" and nxt is not None:
+            out = 1.0 if nxt.leg == 0 else -1.0
+            dx, dy = abs(rng.normal(0.0, 0.02)), abs(rng.normal(0.0, 0.01))
+            fh = [[nxt.p_to[0] - dx, nxt.p_to[1] + out * dy]]
+        calls.append((float(p.t[k]), CoMState(c, v), fh))
+    return calls
+
+
+def _replan_or_error(p, t, state, fh, **kw):
+    try:
+        return replan(p, t, state, fh, **kw)
+    except AntislipError as exc:
+        return exc
+
+
+@pytest.mark.parametrize(
+    "case, variant, n, kw",
+    [
+        (1, "planned", 100, {"horizon": 2}),
+        (1, "perturbed", 300, {"horizon": 2}),
+        (1, "moved", 300, {"horizon": 2}),
+        (1, "perturbed", 40, {"horizon": 2, "clip_zmp": True}),
+        (1, "moved", 20, {"horizon": None}),
+        (3, "moved", 60, {"horizon": 2}),
+        (2, "moved", 60, {"horizon": 2}),  # (no compensation)
+        (4, "moved", 40, {"horizon": 2}),
+    ],
+)
+def test_the_compiled_rounds_replan_as_the_numpy_ones(plans, monkeypatch, case, variant, n, kw):
+    """``replanner._FAST`` (the compiled rounds) against the numpy rounds it replaced: the
+    same error type and message where one raises, else the same walk to rounding (CoM 1e-9 m,
+    joints 1e-9 rad) and the same rounds and re-solved swings."""
+    p = plans[case]
+    calls = _bench_calls(p, n, np.random.default_rng(7 + case), variant)
+    raised = _compare_fast_and_plain(p, calls, kw, monkeypatch)
+    assert variant == "planned" or case in (3, 4) or raised > 0  # the error paths compared
+
+
+def test_the_compiled_rounds_replan_a_multibody_plan_as_the_numpy_ones(monkeypatch):
+    """The same with the multibody model's corrections carried over (ZMP and yaw moment)."""
+    p = plan(load_config().with_overrides({"planner.model": "multibody"}), case=1)
+    rng = np.random.default_rng(5)
+    calls = _bench_calls(p, 60, rng, "perturbed") + _bench_calls(p, 40, rng, "moved")
+    assert _compare_fast_and_plain(p, calls, {"horizon": 2}, monkeypatch) > 0
+
+
+def _compare_fast_and_plain(p, calls, kw, monkeypatch) -> int:
+    """Replan each call with and without ``replanner._FAST`` and compare; how many raised."""
+    import antislip.replanner as rp
+
+    monkeypatch.setattr(rp, "_FAST", True)
+    got = [_replan_or_error(p, *c, **kw) for c in calls]
+    monkeypatch.setattr(rp, "_FAST", False)
+    want = [_replan_or_error(p, *c, **kw) for c in calls]
+    monkeypatch.setattr(rp, "_FAST", True)
+    raised = 0
+    for a, b in zip(got, want):
+        if isinstance(b, AntislipError):
+            assert type(a) is type(b) and str(a) == str(b)
+            raised += 1
+            continue
+        assert not isinstance(a, AntislipError), a
+        for name in SERIES:
+            x, y = getattr(a, name), getattr(b, name)
+            tol = 1e-9 if name in ("com", "q", "pelvis", "ankle_left", "ankle_right") else 1e-6
+            assert x.shape == y.shape and np.max(np.abs(x - y), initial=0.0) <= tol, name
+        sa, sb = a.summary["replan"], b.summary["replan"]
+        assert sa["rounds"] == sb["rounds"] and sa["swings_resolved"] == sb["swings_resolved"]
+        assert np.allclose(sa["zmp_offset_p0_m"], sb["zmp_offset_p0_m"], rtol=0, atol=1e-12)
+        ta, tb = a.timeline, b.timeline
+        assert [(s.k0, s.n, s.leg) for s in ta.swings] == [(s.k0, s.n, s.leg) for s in tb.swings]
+        for sa, sb in zip(ta.swings, tb.swings):
+            assert all(np.array_equal(getattr(sa, f), getattr(sb, f)) for f in _POINTS)
+        assert np.array_equal(ta.p_world_ankle_static, tb.p_world_ankle_static)
+        assert np.array_equal(ta.zmp_knots, tb.zmp_knots)
+    return raised
+
+
+_POINTS = ("p_from", "p_to", "p_support")
+
+
+def test_the_compiled_replan_walk_moves_the_walk_as_the_numpy_one(plans, monkeypatch):
+    import antislip.replanner as rp
+
+    p = plans[1]
+    calls = _bench_calls(p, 30, np.random.default_rng(3), "moved")
+    got, want = [], []
+    for fast, out in ((True, got), (False, want)):
+        monkeypatch.setattr(rp, "_FAST", fast)
+        for t, state, fh in calls:
+            try:
+                out.append(rp.replan_walk(p, t, state, fh, None, 3.0, clip_zmp=True))
+            except AntislipError as exc:
+                out.append(exc)
+    assert sum(isinstance(a, rp.Replanned) for a in got) > 5
+    for a, b in zip(got, want):
+        if isinstance(b, AntislipError):
+            assert type(a) is type(b) and str(a) == str(b)
+            continue
+        assert a.k == b.k and np.max(np.abs(a.plan.com - b.plan.com)) <= 1e-9
+        ta, tb = a.timeline, b.timeline
+        for sa, sb in zip(ta.swings, tb.swings, strict=True):
+            assert all(np.array_equal(getattr(sa, f), getattr(sb, f)) for f in _POINTS)
+        assert np.array_equal(ta.p_world_ankle_static, tb.p_world_ankle_static)
+        assert np.array_equal(ta.zmp_knots, tb.zmp_knots)
+
+
+def test_a_replan_keeps_its_arrays_through_the_next(plans):
+    """The compiled path reuses its scratch buffers from call to call: nothing it returns
+    may be one of them."""
+    p = plans[1]
+    calls = _bench_calls(p, 12, np.random.default_rng(11), "moved")
+    kept = []
+    for t, state, fh in calls:
+        f = _replan_or_error(p, t, state, fh, horizon=2)
+        if not isinstance(f, AntislipError):
+            kept.append((f, {n: getattr(f, n).copy() for n in SERIES}))
+    assert len(kept) > 3
+    for f, arrays in kept:
+        for name, a in arrays.items():
+            assert np.array_equal(getattr(f, name), a), name
+
+
+def test_the_compiled_replan_names_a_foothold_out_of_reach_as_the_numpy_one(plans, monkeypatch):
+    """Footholds moved ever farther (the quartic swing: no yaw limit stops them first): the
+    knee's margin, then the leg's reach, the same errors as the numpy rounds'."""
+    p = plans[3]
+    sw = p.timeline.swings
+    k = sw[2].k0 + sw[2].n
+    nxt = sw[3]
+    out = 1.0 if nxt.leg == 0 else -1.0
+    state = CoMState(p.com[k, :2], p.com_vel[k, :2])
+    calls = [
+        (float(p.t[k]), state, [[nxt.p_to[0] + dx, nxt.p_to[1] + out * dy]])
+        for dy in (0.1,)
+        for dx in [0.0, 0.04, *np.linspace(0.07, 0.08, 11), 0.1, 0.3]
+    ]
+    _compare_fast_and_plain(p, calls, {"horizon": 2}, monkeypatch)
+    errors = {type(_replan_or_error(p, *c, horizon=2)).__name__ for c in calls}
+    limits = {getattr(_replan_or_error(p, *c, horizon=2), "limit", "") for c in calls}
+    assert "UnreachablePose" in errors and any("knee" in s for s in limits), (errors, limits)
+
+
+@pytest.mark.parametrize("src", ("examples/romeo.yaml", "examples/g1.yaml"))
+def test_the_compiled_rounds_replan_a_described_robot_as_the_numpy_ones(src, monkeypatch):
+    p = plan(load_config(ROOT / src), case=1)
+    rng = np.random.default_rng(2)
+    calls = _bench_calls(p, 40, rng, "perturbed") + _bench_calls(p, 30, rng, "moved")
+    assert _compare_fast_and_plain(p, calls, {"horizon": 2}, monkeypatch) > 0
