@@ -424,3 +424,15 @@ def test_the_compiled_rounds_replan_a_described_robot_as_the_numpy_ones(src, mon
     rng = np.random.default_rng(2)
     calls = _bench_calls(p, 40, rng, "perturbed") + _bench_calls(p, 30, rng, "moved")
     assert _compare_fast_and_plain(p, calls, {"horizon": 2}, monkeypatch) > 0
+
+
+def test_a_turning_plan_is_refused_by_name():
+    """The replanner corrects straight walks only; a turning plan gets one named error."""
+    from antislip import ConfigError, load_config, plan
+    from antislip.replanner import CoMState, replan
+
+    p = plan(load_config(None).with_overrides({"gait.turn_per_step": 0.2, "gait.steps": 2,
+                                               "gait.step_width": 0.25}), 1)  # fmt: skip
+    k = p.timeline.swings[0].k0 + 10
+    with pytest.raises(ConfigError, match="gait.turn_per_step"):
+        replan(p, float(p.t[k]), CoMState(p.com[k, :2], p.com_vel[k, :2]))

@@ -265,6 +265,7 @@ def replan(
             error needs a step: move the footholds).
         UnreachablePose: a foothold out of the leg's reach.
     """
+    _refuse_turning(plan)
     if _FAST:  # (the walk's moved timeline is not built)
         return _replan_walk_fast(
             plan, t, state, footholds, horizon, dcm_gain_per_s, clip_zmp, mpend_tol_nm, False
@@ -285,8 +286,19 @@ def replan_walk(
     mpend_tol_nm: float | None = REPLAN_MPEND_TOL_NM,
 ) -> Replanned:
     """:func:`replan`, also returning the walk's moved timeline (for :func:`splice`)."""
+    _refuse_turning(plan)
     run = _replan_walk_fast if _FAST else _replan_walk_plain
     return run(plan, t, state, footholds, horizon, dcm_gain_per_s, clip_zmp, mpend_tol_nm)
+
+
+def _refuse_turning(plan: GaitPlan) -> None:
+    """The corrections here are a straight walk's: a turning plan gets one named error."""
+    if getattr(plan, "yaw", None) is not None:
+        raise ConfigError(
+            "gait.turn_per_step",
+            plan.config.gait.turn_per_step,
+            "replanning supports straight walks only (a turning plan cannot be replanned yet)",
+        )
 
 
 def _replan_walk_plain(
