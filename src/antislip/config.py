@@ -252,6 +252,27 @@ class FeetConfig:
 
 
 @dataclass(frozen=True)
+class WaistConfig:
+    """The waist yaw joint of ``robot.waist_yaw`` (the Table 1 robot, beyond the paper): the
+    trunk splits into a pelvis and an upper body that turns about the pelvis's vertical axis.
+    The upper body keeps ``upper_body_fraction`` of the trunk's mass and yaw inertia (its mass
+    centre on the joint's axis); the pelvis the rest.
+
+    Attributes:
+        position_limit_rad: the joint's range, rad.
+        torque_limit_nm: its servo's torque, N*m. velocity_limit_rad_s: its speed, rad/s.
+        upper_body_fraction: share of the trunk in the upper body.
+    """
+
+    position_limit_rad: tuple[float, float] = _rule(
+        "range", default=(-0.5, 0.5), hi=6.3, unit='rad'
+    )
+    torque_limit_nm: float = _rule("positive", default=100.0, lo=0.1, hi=10000.0, unit='N*m')
+    velocity_limit_rad_s: float = _rule("positive", default=6.0, lo=0.1, hi=100.0, unit='rad/s')
+    upper_body_fraction: float = _rule("fraction_open", default=0.8, lo=0.05, hi=0.95)
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     """The robot: Table 1 masses, pendulum height, sole and the multibody geometry; or a robot
     description (URDF) read by :mod:`antislip.robot_model`.
@@ -264,6 +285,8 @@ class RobotConfig:
         posture: fixed angles of the description's non-leg joints, rad (a mapping).
         stance_reach_fraction: the walking posture's hip-ankle distance, share of the leg's
             reach (the Table 1 robot: 0.64 / 0.76 = 0.84).
+        waist_yaw: split the trunk at a waist yaw joint (``robot.waist``); the upper body's
+            yaw is planned by ``planner.yaw_strategy``.
     """
 
     description: str | None = _rule("path", default=None)
@@ -279,6 +302,8 @@ class RobotConfig:
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
     segments: SegmentsConfig = field(default_factory=SegmentsConfig)
     actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
+    waist_yaw: bool = _rule("bool", default=False)
+    waist: WaistConfig = field(default_factory=WaistConfig)
 
     @property
     def m_pend(self) -> float:
@@ -373,6 +398,11 @@ class PlannerConfig:
             the largest yaw moment static friction holds together with the planned tangential
             force (the three masses' horizontal Σ m a) under the linear pressure centred on the
             planned (three-mass) ZMP; it joins the M_z^pend fixed point.
+        yaw_strategy: how the support foot's yaw moment is kept within the limit
+            (:mod:`antislip.yaw`): ``swing_shaping`` (the paper: the friction swing),
+            ``counter_rotation`` (the classical answer: the upper body turns against the swing
+            leg, with the quartic swing) or ``both`` (the upper body first, the friction swing
+            for the rest). The last two need ``robot.waist_yaw`` and set ``gait.swing_x``.
     """
 
     dt: float = _rule("positive", default=0.001, lo=0.0001, hi=0.01, unit='s')
@@ -393,6 +423,9 @@ class PlannerConfig:
     mpend_tol: float = _rule("positive", default=1e-3, lo=1e-09, hi=10.0, unit='N*m')
     friction_model: Literal["moment_only", "limit_surface"] = _rule(
         "choice", default="moment_only", choices=("moment_only", "limit_surface")
+    )
+    yaw_strategy: Literal["swing_shaping", "counter_rotation", "both"] = _rule(
+        "choice", default="swing_shaping", choices=("swing_shaping", "counter_rotation", "both")
     )
 
 
@@ -1068,6 +1101,27 @@ def _check_consistency(cfg: Config) -> None:
             ga.turn_per_step,
             "turning needs the Table 1 robot for now (a described robot's leg IK and link "
             "motions take no trunk or foot yaw yet); set it to 0 with robot.description",
+        )
+    if p.yaw_strategy != "swing_shaping" and not r.waist_yaw:
+        raise ConfigError(
+            "planner.yaw_strategy",
+            p.yaw_strategy,
+            "needs an upper body that can turn: set robot.waist_yaw: true",
+        )
+    if r.waist_yaw and r.description is not None:
+        raise ConfigError(
+            "robot.waist_yaw",
+            True,
+            "splits the Table 1 robot's trunk; a described robot's torso is not planned yet",
+        )
+    if r.waist_yaw and ga.turn_per_step != 0:
+        raise ConfigError(
+            "robot.waist_yaw", True, "is for straight walks for now (set gait.turn_per_step: 0)"
+        )
+    lo_w, hi_w = r.waist.position_limit_rad
+    if not lo_w < 0.0 < hi_w:
+        raise ConfigError(
+            "robot.waist.position_limit_rad", list(r.waist.position_limit_rad), "must contain 0"
         )
     if ga.turn_per_step != 0 and cfg.sim.step_adjustment:
         raise ConfigError(

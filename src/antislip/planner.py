@@ -134,6 +134,9 @@ class GaitPlan:
         summary: scalar diagnostics (see :func:`plan`).
         yaw, yaw_acc: (N, 3) yaw of the left foot, the right foot and the trunk, rad, and its
             acceleration, rad/s² (:mod:`antislip.yaw`); ``None`` on a straight walk (all 0).
+        waist, waist_acc: (N,) the waist yaw joint's angle φ (the upper body against the
+            pelvis, ``robot.waist_yaw``), rad, and its acceleration, rad/s²; ``None`` when the
+            upper body does not move (no waist, or ``planner.yaw_strategy: swing_shaping``).
     """
 
     t: np.ndarray
@@ -164,6 +167,8 @@ class GaitPlan:
     mz_three_mass: np.ndarray | None = None
     yaw: np.ndarray | None = None
     yaw_acc: np.ndarray | None = None
+    waist: np.ndarray | None = None
+    waist_acc: np.ndarray | None = None
 
     @property
     def dt(self) -> float:
@@ -202,6 +207,8 @@ class GaitPlan:
         out = {k: getattr(self, k) for k in names}
         if self.yaw is not None:
             out["yaw"], out["yaw_acc"] = self.yaw, self.yaw_acc
+        if self.waist is not None:
+            out["waist"], out["waist_acc"] = self.waist, self.waist_acc
         out["joint_names"] = np.array(self.joint_names)
         return out
 
