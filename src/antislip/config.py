@@ -1278,7 +1278,15 @@ def _finish(cfg: Config, user_keys: dict[str, Any] | None = None) -> Config:
     _check_description(cfg.robot)
     cfg = _from_description(cfg, user_keys or {})
     _check_consistency(cfg)
+    forced = STRATEGY_SWING.get(cfg.planner.yaw_strategy)  # the strategy's own swing
+    if forced is not None and cfg.gait.swing_x != forced:
+        cfg = replace(cfg, gait=replace(cfg.gait, swing_x=forced))
     return replace(cfg, robot=_resolve_segments(cfg.robot))
+
+
+#: The swing each ``planner.yaw_strategy`` plans with (``swing_shaping``: ``gait.swing_x``):
+#: counter-rotation is the classical method with the quartic swing, ``both`` shapes the swing.
+STRATEGY_SWING = {"counter_rotation": "quartic", "both": "friction"}
 
 
 def walk_seconds(cfg: Config, cycle: float) -> dict[str, float]:

@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from .config import Config
+from .config import STRATEGY_SWING, Config
 from .errors import InfeasibleGait
 from .limits import gait_limits
 
@@ -79,8 +79,11 @@ class MinCycle:
 
 
 def _curable(exc: InfeasibleGait) -> bool:
-    """A yaw-friction infeasibility, which a longer cycle cures."""
-    return exc.limit.startswith("yaw friction")
+    """A yaw-friction infeasibility, or the waist's speed or torque, which a longer cycle
+    cures."""
+    return exc.limit.startswith(
+        ("yaw friction", "waist yaw robot.waist.velocity", "waist yaw robot.waist.torque")
+    )
 
 
 def min_slip_free_cycle(
@@ -99,7 +102,8 @@ def min_slip_free_cycle(
     """
     from .planner import _plan  # the planner calls this module for ``gait.cycle: min``
 
-    swing = swing_x or cfg.gait.swing_x
+    # a planner.yaw_strategy other than swing_shaping plans its own swing
+    swing = STRATEGY_SWING.get(cfg.planner.yaw_strategy) or swing_x or cfg.gait.swing_x
     cfg = cfg.with_overrides({"gait.swing_x": "friction"})
     lim = gait_limits(cfg)  # the bound is the friction swing's (the fastest profile)
     cfg = cfg.with_overrides({"gait.swing_x": swing})

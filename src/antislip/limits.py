@@ -82,10 +82,11 @@ class GaitLimits:
 
 
 def _turning_lever(cfg: Config) -> tuple[float, float]:
-    """(Δy equivalent k / m_swg, chord L) of the turning walk's swing with the largest |K|
+    """(Δy equivalent k / m_swg, chord L) of the turning walk's (or the turning upper body's)
+    swing with the largest |K|
     (:func:`antislip.yaw.lever`): its closed-form minimum time is the walk's."""
     from .footsteps import build_timeline
-    from .yaw import lever, yaw_inertias
+    from .yaw import lever, upper_body_inertia, waist_schedule, yaw_inertias
 
     r, gait = cfg.robot, cfg.gait
     tl = build_timeline(
@@ -104,7 +105,12 @@ def _turning_lever(cfg: Config) -> tuple[float, float]:
         turn_per_step=gait.turn_per_step,
     )
     inertia = yaw_inertias(r)
-    levers = [lever(sw, r.m_leg, *inertia) for sw in tl.swings]
+    waist = waist_schedule(cfg, tl)
+    i_u = upper_body_inertia(r)
+    levers = [
+        lever(sw, r.m_leg, *inertia, 0.0 if waist is None else i_u * (w[1] - w[0]))
+        for sw, w in zip(tl.swings, waist or [(0.0, 0.0)] * len(tl.swings))
+    ]
     _, k, length = max(levers, key=lambda v: v[1] * v[2])
     return k / r.m_leg, length
 
@@ -117,7 +123,8 @@ def gait_limits(cfg: Config) -> GaitLimits:
     m_leg = r.m_leg
     dy = gait.step_width
     travel = 2.0 * gait.step_length if gait.steps > 1 else gait.step_length
-    if gait.turn_per_step != 0.0:  # the turning swing of the largest |K| (antislip.yaw)
+    turned = r.waist_yaw and cfg.planner.yaw_strategy != "swing_shaping"
+    if gait.turn_per_step != 0.0 or turned:  # the swing of the largest |K| (antislip.yaw)
         dy, travel = _turning_lever(cfg)
     tf0 = float(t_fcri(cfg.ground.mu_design, r.m_pend, m_leg, m_leg, 0.0, rbar, g))
     acc = tf0 / (m_leg * abs(dy))

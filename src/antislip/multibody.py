@@ -50,6 +50,13 @@ def robot_links(cfg: Config) -> dict[str, Link]:
     m_foot = r.mass.shank_foot * s.foot_mass_fraction
     m_shank = r.mass.shank_foot - m_foot
     links = {"trunk": Link("trunk", r.mass.trunk, np.array(s.trunk_com), np.array(s.trunk_inertia))}
+    if r.waist_yaw:  # the pelvis and the upper body that turns on it (robot.waist)
+        f = r.waist.upper_body_fraction
+        com, inertia = np.array(s.trunk_com), np.array(s.trunk_inertia)
+        links = {
+            "trunk": Link("trunk", (1 - f) * r.mass.trunk, com, (1 - f) * inertia),
+            "upper_body": Link("upper_body", f * r.mass.trunk, com, f * inertia),
+        }
     for side in ("left", "right"):
         links[f"{side}_thigh"] = Link(
             f"{side}_thigh",
@@ -79,20 +86,29 @@ class LinkMotion:
 
 
 def link_motion(
-    cfg: Config, pelvis: np.ndarray, q: np.ndarray, trunk_yaw: np.ndarray | None = None
+    cfg: Config,
+    pelvis: np.ndarray,
+    q: np.ndarray,
+    trunk_yaw: np.ndarray | None = None,
+    waist: np.ndarray | None = None,
 ) -> list[LinkMotion]:
     """The links' mass centres and orientations along the motion: the Table 1 robot's seven
-    links, or a described robot's bodies (:func:`antislip.robot_model.link_motions`).
-    ``trunk_yaw`` (N,), rad: the trunk's yaw on a turning walk (the Table 1 robot)."""
+    links (eight with ``robot.waist_yaw``), or a described robot's bodies
+    (:func:`antislip.robot_model.link_motions`). ``trunk_yaw`` (N,), rad: the trunk's yaw on
+    a turning walk; ``waist`` (N,), rad: the upper body's angle on the pelvis (0 if None)."""
     if cfg.robot.description is not None:
         from .robot_model import link_motions
 
         return link_motions(cfg.robot, pelvis, q)
-    return _table1_link_motion(cfg, pelvis, q, trunk_yaw)
+    return _table1_link_motion(cfg, pelvis, q, trunk_yaw, waist)
 
 
 def _table1_link_motion(
-    cfg: Config, pelvis: np.ndarray, q: np.ndarray, trunk_yaw: np.ndarray | None = None
+    cfg: Config,
+    pelvis: np.ndarray,
+    q: np.ndarray,
+    trunk_yaw: np.ndarray | None = None,
+    waist: np.ndarray | None = None,
 ) -> list[LinkMotion]:
     """Place every link from the pelvis trajectory (upright trunk, turned by ``trunk_yaw``)
     and the joint angles.
@@ -112,6 +128,13 @@ def _table1_link_motion(
     else:
         R_p = rot_z(trunk_yaw)
         out = [LinkMotion(links["trunk"], pelvis + R_p @ links["trunk"].com, R_p)]
+    if "upper_body" in links:  # turned by the waist about the pelvis's z axis
+        up = links["upper_body"]
+        psi = (np.zeros(n) if trunk_yaw is None else trunk_yaw) + (
+            np.zeros(n) if waist is None else waist
+        )
+        R_u = rot_z(psi)
+        out.append(LinkMotion(up, pelvis + R_u @ up.com, R_u))
     for leg, (side, sign) in enumerate((("left", 1.0), ("right", -1.0))):
         hip = pelvis + R_p @ np.array([0.0, sign * g.hip_width / 2, 0.0])
         fk = leg_fk(q[:, 6 * leg : 6 * leg + 6], hip, R_p, g.thigh_length, g.shank_length)
@@ -194,11 +217,12 @@ def whole_body(
     q: np.ndarray,
     dt: float,
     trunk_yaw: np.ndarray | None = None,
+    waist: np.ndarray | None = None,
 ) -> WholeBody:
     """Multibody ZMP and floor wrench of a joint motion (see module docstring); ``trunk_yaw``
-    (N,), rad, turns the trunk (a turning walk)."""
+    (N,), rad, turns the trunk (a turning walk), ``waist`` (N,), rad, the upper body on it."""
     gvec = np.array([0.0, 0.0, cfg.planner.gravity])
-    motions = link_motion(cfg, pelvis, q, trunk_yaw)
+    motions = link_motion(cfg, pelvis, q, trunk_yaw, waist)
     F = np.zeros_like(pelvis)
     M0 = np.zeros_like(pelvis)
     lf, lm = {}, {}

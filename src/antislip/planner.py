@@ -25,7 +25,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from .config import Config, check_walk_size, config_to_dict
+from .config import STRATEGY_SWING, Config, check_walk_size, config_to_dict
 from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Timeline, build_timeline
 from .friction import t_fcri as t_fcri_fn
@@ -44,7 +44,16 @@ from .swing import (
     swing_z,
 )
 from .three_mass import point_mass_yaw_moment, zmp_of_point_masses
-from .yaw import check_clearance, lever, yaw_inertias, yaw_tracks
+from .yaw import (
+    check_clearance,
+    check_waist,
+    lever,
+    upper_body_inertia,
+    waist_schedule,
+    waist_track,
+    yaw_inertias,
+    yaw_tracks,
+)
 from .zmp import _leg_factors, compensated_pendulum_zmp, reference_zmp
 
 __all__ = [
@@ -64,12 +73,17 @@ CASES: dict[int, tuple[str, bool]] = {
 
 
 def config_for_case(cfg: Config, case: int | None) -> Config:
-    """``cfg`` with the swing planner and ZMP compensation of the paper's case 1-4."""
+    """``cfg`` with the swing planner and ZMP compensation of the paper's case 1-4; a
+    ``planner.yaw_strategy`` other than ``swing_shaping`` sets the swing itself."""
+    forced = STRATEGY_SWING.get(cfg.planner.yaw_strategy)
     if case is None:
-        return cfg
+        if forced is None or cfg.gait.swing_x == forced:
+            return cfg
+        return _case_config(cfg, forced, cfg.gait.zmp_compensation)
     if case not in CASES:
         raise ConfigError("--case", case, "must be 1, 2, 3 or 4")
     swing_x, comp = CASES[case]
+    swing_x = forced or swing_x
     if cfg.gait.swing_x == swing_x and cfg.gait.zmp_compensation == comp:
         return cfg  # already the case's: no re-validation
     return _case_config(cfg, swing_x, comp)
@@ -345,15 +359,18 @@ def _swing_groups(
     for i, sw in enumerate(tl.swings):
         by_n.setdefault(sw.n, []).append(i)
     out = []
-    inertia = yaw_inertias(r) if tl.turns else None
+    waist = waist_schedule(cfg, tl)
+    inertia = yaw_inertias(r) if (tl.turns or waist is not None) else None
+    i_u = upper_body_inertia(r) if waist is not None else 0.0
     for n, idx in by_n.items():
         n_x = n - n_land - n_lift
         dy = np.array([tl.swings[i].dy for i in idx])[:, None]
         sgn, k = np.where(dy > 0, 1.0, -1.0), r.m_leg * np.abs(dy)
         dist = np.array([tl.swings[i].distance for i in idx])
-        for row, i in enumerate(idx):  # a turning swing: s̈ along its chord (antislip.yaw)
-            if tl.swings[i].turns:
-                sgn[row, 0], k[row, 0], dist[row] = lever(tl.swings[i], r.m_leg, *inertia)
+        for row, i in enumerate(idx):  # turning, or the upper body turning: antislip.yaw
+            if tl.swings[i].turns or waist is not None:
+                w = 0.0 if waist is None else i_u * (waist[i][1] - waist[i][0])
+                sgn[row, 0], k[row, 0], dist[row] = lever(tl.swings[i], r.m_leg, *inertia, w)
         out.append(
             (
                 idx,
@@ -797,6 +814,9 @@ def _three_mass_yaw(cfg, tl, com, com_acc, pos, acc) -> tuple[np.ndarray, np.nda
         for sw in tl.swings:
             sl = slice(sw.k0, sw.k0 + sw.n)
             legs[sl] += i_leg * yaw_acc[sw.leg, sl] + i_trunk * yaw_acc[2, sl]
+    waist = waist_track(cfg, tl, pos, acc)
+    if waist is not None:  # the upper body's I_u φ̈ (held between swings)
+        legs += upper_body_inertia(r) * waist[1]
     return mzp + legs, mzp
 
 
@@ -825,7 +845,15 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q,
     best = None
     for rnd in range(1, pl.mb_iterations + 1):
         yaw = _yaw_of(tl, stage)
-        wb = whole_body(cfg, pelvis, q, tl.dt, None if yaw is None else yaw[2])
+        waist = waist_track(cfg, tl, stage["pos"], stage["acc"])
+        wb = whole_body(
+            cfg,
+            pelvis,
+            q,
+            tl.dt,
+            None if yaw is None else yaw[2],
+            None if waist is None else waist[0],
+        )
         err = wb.zmp - zmp_ref
         e_max = float(np.max(np.abs(err[ss])))
         mz_mb = wb.moment_about(_support_point(tl, stage["pos"]))[:, 2]
@@ -911,9 +939,11 @@ def plan(config: Config, case: int | None = None) -> GaitPlan:
     if cfg.gait.cycle == "min":  # resolved by the one search, and recorded as such
         from .cycle import min_slip_free_cycle
 
-        found = min_slip_free_cycle(cfg, swing_x="friction")
+        # counter-rotation's own fastest quartic; otherwise the friction swing's cycle
+        own = "quartic" if cfg.planner.yaw_strategy == "counter_rotation" else "friction"
+        found = min_slip_free_cycle(cfg, swing_x=own)
         search = found.as_dict()
-        if cfg.gait.swing_x == "friction":
+        if cfg.gait.swing_x == own:
             p = found.plan
         else:  # the quartic swing at the friction swing's cycle (the cases compare at one speed)
             p = _plan(cfg.with_overrides({"gait.cycle": found.cycle_s}))
@@ -995,6 +1025,8 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
     )
     mz_3m, mz_pend_all = _three_mass_yaw(cfg, tl, com, com_acc, pos, acc)
     yaw, yaw_acc = yaw_tracks(tl, pos, acc) if tl.turns else (None, None)
+    waist = waist_track(cfg, tl, pos, acc)
+    waist_peaks = {} if waist is None else check_waist(cfg, tl.t, *waist)
     if wb is not None:
         zmp_model = wb.zmp
         mz_required = wb.moment_about(_support_point(tl, pos))[:, 2]
@@ -1043,6 +1075,8 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
         "sole_gap_min_m": gap,
         "turn_per_step_rad": gait.turn_per_step,
         "turn_rate_deg_s": float(np.degrees(gait.turn_per_step) / cycle),
+        "yaw_strategy": pl.yaw_strategy,
+        **waist_peaks,
     }
     return GaitPlan(
         t=tl.t,
@@ -1073,6 +1107,8 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
         mz_three_mass=mz_3m,
         yaw=None if yaw is None else yaw.T.copy(),
         yaw_acc=None if yaw_acc is None else yaw_acc.T.copy(),
+        waist=None if waist is None else waist[0],
+        waist_acc=None if waist is None else waist[1],
     )
 
 

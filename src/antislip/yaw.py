@@ -25,6 +25,17 @@ Yaw inertias (:func:`yaw_inertias`): the trunk's principal z moment (``robot.seg
 swing leg's thigh, shank and foot z moments with the foot's mass-centre offset (parallel axes);
 the thigh's and shank's offsets from the leg's axis are neglected.
 
+Counter-rotation (``robot.waist_yaw``, ``planner.yaw_strategy: counter_rotation | both``):
+the upper body turns about the waist's vertical axis by the same path parameter, from φ_a to
+φ_b over each swing (held in double support), so it adds I_u Δφ to K, I_u the upper body's yaw
+inertia (``robot.waist.upper_body_fraction`` of the trunk's). Each swing turns it against the
+leg, Δφ = −sign(K₀) min(room, |K₀| / I_u), K₀ the swing's own factor: to the joint's far limit
+(less :data:`WAIST_MARGIN_RAD`), or as far as cancels K₀ exactly; the last swing brings it back
+to 0. With a monotone s(t) φ stays between φ_a and φ_b, so within the joint's range at every
+sample; its speed Δφ ṡ and torque I_u Δφ s̈ are checked against the joint's limits
+(:func:`check_waist`). The ±0.5 rad range bounds what it can cancel: over a swing the moment's
+double integral ∫∫ M_z dt² = K, and the upper body absorbs at most I_u |Δφ| of it.
+
 Clearance (``gait.foot_clearance``): at every sample of a swing the swing sole's outline, turned
 by its yaw, keeps that gap from the support sole's (:func:`sole_gap`, exact for convex outlines).
 Pure numpy.
@@ -38,8 +49,13 @@ from .errors import InfeasibleGait
 from .footsteps import Swing, Timeline
 
 __all__ = [
+    "WAIST_MARGIN_RAD",
+    "check_waist",
     "lever",
     "moment_factor",
+    "upper_body_inertia",
+    "waist_schedule",
+    "waist_track",
     "sole_gap",
     "check_clearance",
     "yaw_inertias",
@@ -58,14 +74,24 @@ def yaw_inertias(robot) -> tuple[float, float]:
     return float(s.trunk_inertia[2]), float(i_leg)
 
 
-def moment_factor(sw: Swing, m_swg: float, i_trunk: float, i_leg: float) -> float:
-    """K of the module docstring, N·m·s²: the support ankle's yaw moment per unit s̈."""
+#: The waist stops this short of its range's ends, rad.
+WAIST_MARGIN_RAD = 0.02
+
+
+def moment_factor(
+    sw: Swing, m_swg: float, i_trunk: float, i_leg: float, waist: float = 0.0
+) -> float:
+    """K of the module docstring, N·m·s²: the support ankle's yaw moment per unit s̈;
+    ``waist`` is the upper body's I_u Δφ over the swing, N·m·s²."""
     ax, ay = sw.p_from[0] - sw.p_support[0], sw.p_from[1] - sw.p_support[1]
     dx, dy = sw.p_to[0] - sw.p_from[0], sw.p_to[1] - sw.p_from[1]
-    return float(m_swg * (ax * dy - ay * dx) + (i_leg + 0.5 * i_trunk) * (sw.yaw_to - sw.yaw_from))
+    turn = (i_leg + 0.5 * i_trunk) * (sw.yaw_to - sw.yaw_from)
+    return float(m_swg * (ax * dy - ay * dx) + turn + waist)
 
 
-def lever(sw: Swing, m_swg: float, i_trunk: float, i_leg: float) -> tuple[float, float, float]:
+def lever(
+    sw: Swing, m_swg: float, i_trunk: float, i_leg: float, waist: float = 0.0
+) -> tuple[float, float, float]:
     """(sign, k, L): the swing's bounds of Eq. 24 on ü (u = s L, m along the chord) are
     a_up = (T + sign M_z^pend) / k and a_dn = (T − sign M_z^pend) / k, with k = |K| / L and
     sign = −sign(K) (a straight swing: sign(Δy), m|Δy|, D)."""
@@ -74,8 +100,90 @@ def lever(sw: Swing, m_swg: float, i_trunk: float, i_leg: float) -> tuple[float,
         raise InfeasibleGait(
             "swing path: the swing foot does not move", 0.0, 1e-9, "m", "nothing to plan"
         )
-    K = moment_factor(sw, m_swg, i_trunk, i_leg)
+    K = moment_factor(sw, m_swg, i_trunk, i_leg, waist)
     return (-1.0 if K > 0 else 1.0), abs(K) / length, length
+
+
+def upper_body_inertia(robot) -> float:
+    """I_u, kg m²: the upper body's share of the trunk's yaw moment (``robot.waist``)."""
+    return float(robot.waist.upper_body_fraction * robot.segments.trunk_inertia[2])
+
+
+def waist_schedule(cfg, tl: Timeline) -> list[tuple[float, float]] | None:
+    """Per swing the waist angle (φ_a, φ_b) at lift-off and touch-down, rad (module
+    docstring); ``None`` unless ``planner.yaw_strategy`` turns the upper body."""
+    r = cfg.robot
+    if not r.waist_yaw or cfg.planner.yaw_strategy == "swing_shaping":
+        return None
+    i_trunk, i_leg = yaw_inertias(r)
+    i_u = upper_body_inertia(r)
+    lo, hi = r.waist.position_limit_rad
+    lo, hi = min(lo + WAIST_MARGIN_RAD, 0.0), max(hi - WAIST_MARGIN_RAD, 0.0)
+    phi, out = 0.0, []
+    for i, sw in enumerate(tl.swings):
+        k0 = moment_factor(sw, r.m_leg, i_trunk, i_leg)
+        if i == len(tl.swings) - 1:
+            end = 0.0  # back to the middle (the turn against the last swing's leg)
+        else:
+            room = (hi - phi) if k0 < 0 else (phi - lo)
+            end = phi - np.sign(k0) * min(room, abs(k0) / i_u)
+        out.append((phi, float(end)))
+        phi = float(end)
+    return out
+
+
+def waist_track(
+    cfg, tl: Timeline, pos: np.ndarray, acc: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """(φ, φ̈), each (N,), rad and rad/s²: the waist along each swing's path parameter (as
+    :func:`yaw_tracks`), held between swings; ``None`` without one (:func:`waist_schedule`)."""
+    plan_ = waist_schedule(cfg, tl)
+    if plan_ is None:
+        return None
+    n = tl.t.size
+    phi = np.zeros(n)
+    phi_dd = np.zeros(n)
+    for sw, (a, b) in zip(tl.swings, plan_):
+        sl = slice(sw.k0, sw.k0 + sw.n + 1)
+        d = sw.p_to[:2] - sw.p_from[:2]
+        l2 = float(d @ d)
+        s = ((pos[sw.leg, sl, :2] - sw.p_from[:2]) @ d) / l2
+        sdd = (acc[sw.leg, sl, :2] @ d) / l2
+        phi[sw.k0 :] = b
+        phi[sl] = a + s * (b - a)
+        phi_dd[sl] = sdd * (b - a)
+    return phi, phi_dd
+
+
+def check_waist(cfg, t: np.ndarray, phi: np.ndarray, phi_dd: np.ndarray) -> dict[str, float]:
+    """The waist's peak angle, speed (central differences) and torque I_u φ̈ against
+    ``robot.waist``: :class:`InfeasibleGait` naming the limit, else the peaks."""
+    w = cfg.robot.waist
+    dt = float(t[1] - t[0])
+    rate = np.gradient(phi, dt)
+    torque = upper_body_inertia(cfg.robot) * phi_dd
+    lo, hi = w.position_limit_rad
+    peaks = {
+        "waist_max_abs_rad": float(np.max(np.abs(phi))),
+        "waist_max_abs_rate_rad_s": float(np.max(np.abs(rate))),
+        "waist_max_abs_torque_nm": float(np.max(np.abs(torque))),
+    }
+    for name, value, limit, k in (
+        ("robot.waist.velocity_limit_rad_s", rate, w.velocity_limit_rad_s, "rad/s"),
+        ("robot.waist.torque_limit_nm", torque, w.torque_limit_nm, "N*m"),
+    ):
+        j = int(np.argmax(np.abs(value)))
+        if abs(value[j]) > limit:
+            raise InfeasibleGait(
+                f"waist yaw {name}", float(abs(value[j])), limit, k, f"at t = {t[j]:.3f} s"
+            )
+    j = int(np.argmax(np.maximum(phi - hi, lo - phi)))
+    if phi[j] > hi + 1e-12 or phi[j] < lo - 1e-12:
+        raise InfeasibleGait(
+            "waist yaw robot.waist.position_limit_rad", float(phi[j]), hi if phi[j] > hi else lo,
+            "rad", f"at t = {t[j]:.3f} s",
+        )  # fmt: skip
+    return peaks
 
 
 def yaw_tracks(tl: Timeline, pos: np.ndarray, acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
