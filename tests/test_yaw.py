@@ -256,3 +256,120 @@ def test_turning_swing_lifts_before_it_moves_or_turns(arc_plan):
         z = ank[lift, 2] - sw.p_from[2]
         assert z[0] == pytest.approx(0.0, abs=1e-12) and z[-1] == pytest.approx(c)
         assert np.all(np.diff(z) >= -1e-15)
+
+
+# ---------------------------------------------------------------- the upper body (issue 13)
+WAIST = {"robot.waist_yaw": True}
+
+
+def test_waist_schedule_turns_against_each_swing_and_returns():
+    """Each swing turns the upper body against its leg (Δφ of the sign that shrinks |K|), to
+    the range less the margin at most; the last swing brings it back to 0."""
+    from antislip.footsteps import build_timeline
+    from antislip.yaw import WAIST_MARGIN_RAD, waist_schedule
+
+    cfg = CFG.with_overrides({**WAIST, "planner.yaw_strategy": "both"})
+    g = cfg.gait
+    tl = build_timeline(step_length=g.step_length, step_width=g.step_width, steps=g.steps,
+                        cycle=0.6, double_support_ratio=0.1, ankle_height=0.08, dt=0.01,
+                        t_stand=0.1, t_start_shift=0.1, t_final_ds=0.1,
+                        t_end_stand=0.0)  # fmt: skip
+    sched = waist_schedule(cfg, tl)
+    inertia = yaw_inertias(cfg.robot)
+    lim = 0.5 - WAIST_MARGIN_RAD
+    assert sched[0][0] == 0.0 and sched[-1][1] == 0.0
+    for (a, b), sw in zip(sched, tl.swings):
+        k0 = moment_factor(sw, cfg.robot.m_leg, *inertia)
+        assert np.sign(b - a) == -np.sign(k0)
+        assert -lim - 1e-12 <= min(a, b) and max(a, b) <= lim + 1e-12
+    assert abs(sched[2][1] - sched[2][0]) == pytest.approx(2 * lim)  # a full stride
+    assert waist_schedule(CFG.with_overrides(WAIST), tl) is None  # swing_shaping
+
+
+def test_both_keeps_the_limit_with_the_upper_body_and_is_faster():
+    """M_z with the upper body's I_u φ̈ stays within T_fcri; ``both`` walks faster than the
+    paper's swing shaping at the same gait, counter-rotation (quartic) slower."""
+    from antislip.yaw import upper_body_inertia
+
+    plans = {
+        st: plan(CFG.with_overrides({**WAIST, "planner.yaw_strategy": st}), 1)
+        for st in ("swing_shaping", "counter_rotation", "both")
+    }
+    p = plans["both"]
+    ss = p.single_support
+    assert p.waist is not None and plans["swing_shaping"].waist is None
+    mz_no_waist = p.mz_required - upper_body_inertia(p.config.robot) * p.waist_acc
+    assert np.max(np.abs(mz_no_waist[ss]) / p.t_fcri[ss]) > 1.05  # the upper body is needed
+    assert np.all(np.abs(p.mz_required[ss]) <= p.t_fcri[ss] * (1 + 1e-9))
+    v = {st: q.summary["speed_kmh"] for st, q in plans.items()}
+    assert v["both"] / v["swing_shaping"] - 1 == pytest.approx(0.106, abs=0.005)
+    assert v["counter_rotation"] < v["swing_shaping"]
+    assert plans["counter_rotation"].summary["swing_x"] == "quartic"
+    assert plans["counter_rotation"].summary["mz_ratio_max"] <= 1.0
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    S=st.floats(0.2, 0.5),
+    rds=st.floats(0.05, 0.3),
+    hi=st.floats(0.1, 0.8),
+    strategy=st.sampled_from(["counter_rotation", "both"]),
+)
+def test_property_the_waist_stays_within_its_limits(S, rds, hi, strategy):
+    """At every sample of any plan returned, the waist is within its range, speed and torque,
+    and the support foot's yaw moment within T_fcri."""
+    from antislip.yaw import upper_body_inertia
+
+    cfg = CFG.with_overrides({**WAIST, "planner.yaw_strategy": strategy, "gait.steps": 3,
+                              "gait.step_length": S, "gait.double_support_ratio": rds,
+                              "robot.waist.position_limit_rad": [-hi, hi]})  # fmt: skip
+    try:
+        p = plan(cfg, 1)
+    except (InfeasibleGait, UnreachablePose):
+        return
+    w = cfg.robot.waist
+    assert np.all(np.abs(p.waist) <= hi)
+    assert np.max(np.abs(np.gradient(p.waist, p.dt))) <= w.velocity_limit_rad_s
+    assert np.max(np.abs(upper_body_inertia(cfg.robot) * p.waist_acc)) <= w.torque_limit_nm
+    ss = p.single_support
+    assert np.max(np.abs(p.mz_required[ss]) / p.t_fcri[ss]) <= 1.0 + 1e-9
+
+
+def test_the_waists_limits_are_named():
+    cfg = CFG.with_overrides({**WAIST, "planner.yaw_strategy": "both",
+                              "robot.waist.velocity_limit_rad_s": 1.0})  # fmt: skip
+    with pytest.raises(InfeasibleGait, match="waist yaw robot.waist.velocity_limit_rad_s"):
+        plan(cfg.with_overrides({"gait.cycle": 0.52}), 1)
+    slow = plan(cfg, 1)  # gait.cycle: min lengthens the cycle until the waist keeps up
+    assert slow.summary["waist_max_abs_rate_rad_s"] <= 1.0
+    with pytest.raises(ConfigError, match="robot.waist_yaw"):
+        CFG.with_overrides({**WAIST, "planner.yaw_strategy": "both", **ARC})
+    with pytest.raises(ConfigError, match="planner.yaw_strategy"):
+        CFG.with_overrides({"planner.yaw_strategy": "both"})
+    with pytest.raises(ConfigError, match="robot.waist.position_limit_rad"):
+        CFG.with_overrides({**WAIST, "robot.waist.position_limit_rad": [0.1, 0.5]})
+
+
+def test_multibody_model_turns_the_upper_body():
+    """The whole-body model splits the trunk at the waist: the same total moment with φ = 0,
+    and the upper body's I_u φ̈ added with it (its mass centre put on the waist's axis here;
+    the default's 14 mm offset adds its own moment, which the three-mass model leaves out);
+    the multibody plan keeps the limit."""
+    from antislip.yaw import upper_body_inertia
+
+    on_axis = {"robot.segments.trunk_com": [0.0, 0.0, -0.012]}
+    p = plan(CFG.with_overrides({**WAIST, **on_axis, "planner.yaw_strategy": "both"}), 1)
+    P = _support_point(p.timeline, np.stack([p.ankle_left, p.ankle_right]))
+    one = whole_body(CFG.with_overrides(on_axis), p.pelvis, p.q, p.dt).moment_about(P)
+    split = whole_body(p.config, p.pelvis, p.q, p.dt).moment_about(P)
+    turned = whole_body(p.config, p.pelvis, p.q, p.dt, None, p.waist).moment_about(P)
+    assert np.allclose(one, split, atol=1e-9)
+    i_u = upper_body_inertia(p.config.robot)
+    # the model's central differences spread a switch of φ̈ over a few samples: compare the
+    # angular momentum it adds (the running integral), and the bulk of the samples
+    d, e = (turned - split)[:, 2], i_u * p.waist_acc
+    assert np.allclose(np.cumsum(d) * p.dt, np.cumsum(e) * p.dt, atol=1e-2)  # of ~1.07
+    assert np.percentile(np.abs(d - e), 90) < 0.05
+    q = plan(CFG.with_overrides({**WAIST, "planner.yaw_strategy": "both",
+                                 "planner.model": "multibody"}), 1)  # fmt: skip
+    assert q.summary["mz_ratio_max"] <= 1.0 and q.waist is not None

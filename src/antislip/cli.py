@@ -418,6 +418,18 @@ def cmd_turning(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_strategies(args: argparse.Namespace) -> int:
+    from .strategies import compare_strategies, strategies_markdown
+
+    cfg = _load(args)
+    _at_least_one(args, "strides")
+    cfg = cfg.with_overrides({"gait.steps": args.strides})
+    rows, extra = compare_strategies(cfg, simulate_walks=not args.no_sim, out_dir=args.out)
+    print(strategies_markdown(rows, extra["bound"]), end="")
+    print(f"wrote {Path(args.out)}/strategies.md, strategies.json and yaw_moment_strategies.png")
+    return 0
+
+
 def _floats(key: str, value: str) -> list[float]:
     try:
         out = [float(v) for v in value.split(",") if v.strip()]
@@ -696,6 +708,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_turning)
+
+    p = sub.add_parser(
+        "strategies",
+        help="swing shaping, upper-body counter-rotation and both, on the robot with a waist",
+    )
+    _add_config_args(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--strides", type=int, default=20, help="strides per walk (default 20)")
+    p.add_argument("--no-sim", action="store_true", help="plan only (no MuJoCo walks)")
+    p.set_defaults(func=cmd_strategies)
 
     p = sub.add_parser("fastest", help="fastest slip-free gait of the configured robot")
     _add_config_args(p)

@@ -1,0 +1,235 @@
+"""The three yaw strategies compared (``antislip strategies``): swing shaping (the paper),
+counter-rotation of the upper body (the classical answer) and both (beyond the paper).
+
+For the Table 1 robot with a waist (``robot.waist_yaw``), each strategy's minimum slip-free
+cycle of the configured gait (:func:`antislip.cycle.min_slip_free_cycle`: the friction swing
+for ``swing_shaping`` and ``both``, the quartic's own minimum for ``counter_rotation``), the
+waist's peak angle, speed and torque there, and a stabilized simulation of it
+(``total_foot_yaw_slip_deg``; yaw metrics are the pelvis's). Then the physical bound: per swing
+the upper body can absorb at most I_u |Δφ| of the swing's moment factor K (its range), and
+:func:`inertia_for_speed` finds the upper-body yaw inertia the strategy ``both`` would need
+for a target speed.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import Config
+from .errors import AntislipError, ConfigError
+
+__all__ = [
+    "STRATEGIES",
+    "compare_strategies",
+    "inertia_for_speed",
+    "plot_strategies",
+    "strategies_markdown",
+]
+
+STRATEGIES = ("swing_shaping", "counter_rotation", "both")
+
+
+def _with_strategy(cfg: Config, strategy: str) -> Config:
+    return cfg.with_overrides(
+        {"robot.waist_yaw": True, "planner.yaw_strategy": strategy, "gait.cycle": "min"}
+    )
+
+
+def compare_strategies(
+    cfg: Config, *, simulate_walks: bool = True, out_dir: str | Path | None = None
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Rows per strategy (cycle, speed, the planned peak |M_z|/T_fcri, the waist's peaks, the
+    simulated slip) and the plans; with ``out_dir`` also ``strategies.json``/``.md`` and the
+    figure ``yaw_moment_strategies.png`` (written once everything is in)."""
+    from .planner import plan
+
+    if cfg.robot.description is not None:
+        raise ConfigError(
+            "robot.description", cfg.robot.description, "the strategies study needs Table 1"
+        )
+    rows, plans = [], {}
+    for st in STRATEGIES:
+        c = _with_strategy(cfg, st)
+        p = plan(c, 1 if st != "counter_rotation" else None)
+        plans[st] = p
+        s = p.summary
+        row: dict[str, Any] = {
+            "strategy": st,
+            "swing_x": s["swing_x"],
+            "model": s["model"],
+            "cycle_s": s["cycle_s"],
+            "speed_kmh": s["speed_kmh"],
+            "plan_mz_ratio_max": s["mz_ratio_max"],
+            "waist_max_abs_rad": s.get("waist_max_abs_rad", 0.0),
+            "waist_max_abs_rate_rad_s": s.get("waist_max_abs_rate_rad_s", 0.0),
+            "waist_max_abs_torque_nm": s.get("waist_max_abs_torque_nm", 0.0),
+        }
+        if simulate_walks:
+            from .sim import simulate
+
+            m = simulate(p).metrics
+            row.update(
+                {
+                    k: m.get(k)
+                    for k in (
+                        "completed",
+                        "fell",
+                        "unstable",
+                        "strides_completed",
+                        "strides_planned",
+                        "total_foot_yaw_slip_deg",
+                        "max_stance_foot_yaw_slip_deg",
+                        "torque_saturation_max_frac",
+                        "yaw_metrics_body",
+                    )
+                }
+            )
+            row["max_abs_torque_nm"] = m.get("max_abs_torque_nm")
+            row["max_abs_velocity_rad_s"] = m.get("max_abs_velocity_rad_s")
+        rows.append(row)
+    base = rows[0]["speed_kmh"]
+    for r in rows:
+        r["speed_vs_swing_shaping"] = r["speed_kmh"] / base - 1.0
+    bound = _bound(cfg, plans)
+    if out_dir is not None:
+        from .io import atomic_write, write_json
+        from .provenance import provenance
+
+        out = Path(out_dir)
+        plot_strategies(plans, out / "yaw_moment_strategies.png")
+        write_json(
+            out / "strategies.json", {"provenance": provenance(cfg), "rows": rows, "bound": bound}
+        )
+        text = strategies_markdown(rows, bound)
+        atomic_write(out / "strategies.md", lambda p_: p_.write_text(text))
+    return rows, {"plans": plans, "bound": bound}
+
+
+def _bound(cfg: Config, plans: dict[str, Any]) -> dict[str, Any]:
+    """What the upper body can cancel: per full stride the share I_u |Δφ| / |K₀| of the swing's
+    factor, the peak moment it takes (I_u φ̈), and the I_u ``both`` needs for 4 km/h."""
+    from .yaw import moment_factor, upper_body_inertia, waist_schedule, yaw_inertias
+
+    p = plans["both"]
+    c = p.config
+    r = c.robot
+    sched = waist_schedule(c, p.timeline)
+    inertia = yaw_inertias(r)
+    i_u = upper_body_inertia(r)
+    mid = len(p.timeline.swings) // 2  # a full stride
+    sw = p.timeline.swings[mid]
+    k0 = moment_factor(sw, r.m_leg, *inertia)
+    a, b = sched[mid]
+    out = {
+        "upper_body_yaw_inertia_kgm2": i_u,
+        "full_stride_K0_nms2": abs(k0),
+        "full_stride_waist_swing_rad": abs(b - a),
+        "share_of_K_cancelled": i_u * abs(b - a) / abs(k0),
+        "peak_moment_cancelled_nm": float(np.max(np.abs(i_u * p.waist_acc))),
+        "peak_swing_leg_moment_nm": float(
+            np.max(np.abs(p.mz_three_mass - p.mz_pend)[p.single_support])
+        ),
+    }
+    try:
+        need = inertia_for_speed(cfg, 4.0)
+        out["upper_body_yaw_inertia_for_4kmh_kgm2"] = need
+        out["upper_body_yaw_inertia_for_4kmh_factor"] = need / i_u
+    except AntislipError as exc:
+        out["upper_body_yaw_inertia_for_4kmh_error"] = str(exc)
+    return out
+
+
+def inertia_for_speed(cfg: Config, speed_kmh: float, *, tol: float = 0.01) -> float:
+    """The upper body's yaw inertia, kg m², at which ``both`` reaches ``speed_kmh`` with the
+    configured gait (bisection on the trunk's z moment, its x and y moments raised with it to
+    keep the inertia physical); :class:`~antislip.errors.InfeasibleGait` if 3× is not enough
+    (the default gait's swing, that fast, leaves the legs' reach at about 4×)."""
+    from .errors import InfeasibleGait
+    from .planner import plan
+
+    base = _with_strategy(cfg, "both")
+    ix, iy, iz = base.robot.segments.trunk_inertia
+    f = base.robot.waist.upper_body_fraction
+
+    def speed(scale: float) -> float:
+        z = iz * scale
+        c = base.with_overrides(
+            {"robot.segments.trunk_inertia": [max(ix, z / 2), max(iy, z / 2), z]}
+        )
+        return plan(c, 1).summary["speed_kmh"]
+
+    lo, hi = 1.0, 3.0
+    if speed(lo) >= speed_kmh:
+        return f * iz
+    if speed(hi) < speed_kmh:
+        raise InfeasibleGait(
+            "upper-body yaw inertia for the speed", speed_kmh, speed(hi), "km/h",
+            "3x the trunk's yaw inertia is not enough",
+        )  # fmt: skip
+    while hi / lo > 1.0 + tol:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if speed(mid) < speed_kmh else (lo, mid)
+    return f * iz * hi
+
+
+def plot_strategies(plans: dict[str, Any], path: str | Path) -> Path:
+    """The support foot's yaw moment of each strategy over one full stride's single support,
+    against the friction band ±T_fcri (Eq. 11)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .io import atomic_write
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for st, p in plans.items():
+        sw = p.timeline.swings[len(p.timeline.swings) // 2]
+        sl = slice(sw.k0, sw.k0 + sw.n)
+        t = p.t[sl] - p.t[sw.k0]
+        line = ax.plot(t, p.mz_required[sl], label=f"{st} ({p.summary['speed_kmh']:.2f} km/h)")
+        ax.plot(t, p.t_fcri[sl], ls=":", color=line[0].get_color(), lw=1)
+        ax.plot(t, -p.t_fcri[sl], ls=":", color=line[0].get_color(), lw=1)
+    ax.set_xlabel("time from lift-off, s")
+    ax.set_ylabel("support-foot yaw moment M_z, N·m")
+    ax.set_title("yaw moment of each strategy, dotted: ±T_fcri")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    out = atomic_write(Path(path), lambda p_: fig.savefig(p_, dpi=120, format="png"))
+    plt.close(fig)
+    return out
+
+
+def strategies_markdown(rows: list[dict[str, Any]], bound: dict[str, Any]) -> str:
+    """The comparison table, then the upper body's bound."""
+    lines = [
+        "| strategy | swing | cycle s | speed km/h | vs swing shaping | "
+        "planned max \\|M_z\\|/T_fcri | waist max rad | rad/s | N·m | foot slip ° | walk |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if "completed" not in r:
+            walk, slip = "not simulated", "—"
+        else:
+            slip = f"{r['total_foot_yaw_slip_deg']:.3f}"
+            walk = (
+                "completed"
+                if r["completed"]
+                else ("fell" if r["fell"] else "ended early")
+                + f" ({r['strides_completed']}/{r['strides_planned']})"
+            )
+        lines.append(
+            f"| {r['strategy']} | {r['swing_x']} | {r['cycle_s']:.4f} | {r['speed_kmh']:.3f} | "
+            f"{100 * r['speed_vs_swing_shaping']:+.1f} % | {r['plan_mz_ratio_max']:.3f} | "
+            f"{r['waist_max_abs_rad']:.2f} | {r['waist_max_abs_rate_rad_s']:.2f} | "
+            f"{r['waist_max_abs_torque_nm']:.1f} | {slip} | {walk} |"
+        )
+    lines.append("")
+    for k, v in bound.items():
+        lines.append(f"- {k}: {v:.4g}" if isinstance(v, float) else f"- {k}: {v}")
+    return "\n".join(lines) + "\n"
