@@ -261,6 +261,10 @@ def test_save_writes_required_keys(stabilized, tmp_path):
     metrics = json.loads(json_path.read_text())
     assert REQUIRED_METRICS <= set(metrics)
     assert metrics["fell"] is False and metrics["completed"] is True
+    # without robot.waist_yaw the IMU's yaw is the whole trunk's, and there is no waist servo
+    assert metrics["yaw_metrics_body"] == "trunk" and metrics["waist_yaw"] is False
+    assert "waist_yaw" not in metrics["torque_saturation_frac"]
+    assert "waist_max_abs_angle_rad" not in metrics and not stabilized.waist
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["metrics.json", "sim.npz"]
 
 

@@ -21,6 +21,12 @@ by its pads' planned compression; q̇_cmd its central difference; τ_ff the inve
 feed-forward of :func:`antislip.sim.inverse.feedforward` (``sim.feedforward:
 inverse_dynamics``), which removes the servos' sag under the load. All are computed once from
 the plan (:func:`joint_reference`); the controller reads only the sample it plays.
+
+The waist yaw joint (``robot.waist_yaw``) has its own reference (:class:`WaistReference`, the
+same law on φ_ref = ``plan.waist``, its central difference and the inverse dynamics' waist
+torque), played open loop by the simulation loop at the sample the controller plays
+(``plan_index``; the rate term dropped while the stabilizer's clock waits at a lift-off): no
+controller feeds the waist back.
 """
 
 from __future__ import annotations
@@ -36,7 +42,48 @@ from ..planner import GaitPlan
 from .inverse import feedforward
 from .sensors import SensorReading
 
-__all__ = ["Controller", "JointReference", "joint_reference", "OpenLoopPlayback"]
+__all__ = [
+    "Controller",
+    "JointReference",
+    "WaistReference",
+    "joint_reference",
+    "waist_reference",
+    "OpenLoopPlayback",
+]
+
+
+@dataclass(frozen=True)
+class WaistReference:
+    """The waist yaw servo's reference (``robot.waist_yaw``), per plan sample; open loop (the
+    stabilizer does not feed the waist back).
+
+    Attributes:
+        q: (N,) φ_ref, the plan's ``waist`` (zeros without it: the waist holds 0), rad.
+        qd: (N,) its rate (central differences), rad/s.
+        tau_ff: (N,) the waist's inverse-dynamics torque (``FeedForward.tau_waist``), N*m
+            (zeros with ``sim.feedforward: none``).
+        kv_over_kp: servo damping over stiffness, s. kp: servo stiffness, N*m/rad.
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    tau_ff: np.ndarray
+    kv_over_kp: float
+    kp: float
+
+    @functools.cached_property
+    def u(self) -> np.ndarray:
+        """(N,) servo targets u = φ_ref + (kv/kp) φ̇_ref + τ_ff/kp, rad."""
+        return self.q + self.kv_over_kp * self.qd + self.tau_ff / self.kp
+
+    @functools.cached_property
+    def u_hold(self) -> np.ndarray:
+        """(N,) the targets while the plan's clock holds a sample (no rate term), rad."""
+        return self.q + self.tau_ff / self.kp
+
+    def targets(self) -> tuple[list[float], list[float]]:
+        """:attr:`u` and :attr:`u_hold` as lists (the simulation loop reads scalars)."""
+        return self.u.tolist(), self.u_hold.tolist()
 
 
 @dataclass(frozen=True)
@@ -52,6 +99,8 @@ class JointReference:
         lift0: pelvis raise of the pad compensation at t = 0, m.
         kv_over_kp: servo damping over stiffness, s.
         kp: servo stiffness, N*m/rad.
+        waist: the waist yaw servo's reference (:class:`WaistReference`) on a model with the
+            waist (``robot.waist_yaw``), else None.
     """
 
     q: np.ndarray
@@ -61,6 +110,7 @@ class JointReference:
     lift0: float
     kv_over_kp: float
     kp: float
+    waist: WaistReference | None = None
 
     @functools.cached_property
     def u(self) -> np.ndarray:
@@ -107,7 +157,36 @@ def joint_reference(
         lift0=float(np.mean(ff.delta[0])),
         kv_over_kp=kv / kp,
         kp=kp,
+        waist=waist_reference(plan, ff.tau_waist, feedforward_mode=feedforward_mode, kp=kp, kv=kv),
     )
+
+
+def waist_reference(
+    plan: GaitPlan,
+    tau_waist: np.ndarray | None,
+    *,
+    feedforward_mode: str,
+    kp: float,
+    kv: float,
+) -> WaistReference | None:
+    """The waist servo's reference: φ_ref = ``plan.waist`` (0 without it), its central
+    difference, and ``tau_waist`` (the inverse dynamics' waist row; None: the model has no
+    waist, and neither has the reference) as the feed-forward with ``inverse_dynamics``."""
+    if tau_waist is None:
+        return None
+    n = plan.t.size
+    if plan.waist is None:
+        phi = np.zeros(n)
+    else:
+        phi = np.asarray(plan.waist, dtype=float)
+        if phi.shape != (n,) or not np.all(np.isfinite(phi)):
+            raise ValueError(f"plan.waist must be ({n},) finite values, got {phi.shape}")
+    tau = (
+        np.asarray(tau_waist, dtype=float)
+        if feedforward_mode == "inverse_dynamics"
+        else np.zeros(n)
+    )
+    return WaistReference(q=phi, qd=_rate(phi, plan.dt), tau_ff=tau, kv_over_kp=kv / kp, kp=kp)
 
 
 class Controller(Protocol):

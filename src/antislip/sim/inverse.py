@@ -9,7 +9,12 @@ trunk yaw, ``plan.yaw[:, 2]``, with its rate and acceleration about z), the hing
 the finite differences of :mod:`antislip.multibody`: central first differences
 ``(x[k+1] − x[k−1]) / 2dt`` and second differences ``(x[k+1] − 2x[k] + x[k−1]) / dt²``, zero
 at the first and last sample (the plan stands still there). The trunk's angular velocity and
-acceleration are 0 (on a turning walk, its yaw rate's).
+acceleration are 0 (on a turning walk, its yaw rate's). With ``robot.waist_yaw`` and a plan
+that moves the upper body (``plan.waist``), the ``waist_yaw`` hinge follows ``plan.waist`` with
+the same differences (the plan's ``waist_acc`` is not read: the replay is one consistent set of
+differences), so the legs' feed-forward and the floor wrench carry the upper body's turn, and
+the waist's own row of ``qfrc_inverse`` is its servo's feed-forward (nothing touches the upper
+body); without ``plan.waist`` the hinge stays at 0.
 
 ``mujoco.mj_inverse`` with the constraint solver disabled (``mjDSBL_CONSTRAINT``: no contacts,
 no joint limits) then gives ``qfrc_inverse`` = M(q)q̈ + c(q, q̇) − qfrc_passive, the generalised
@@ -68,7 +73,7 @@ import numpy as np
 
 from ..footsteps import DOUBLE, LEFT, RIGHT
 from ..planner import GaitPlan
-from .model import SIDES, build_model, posture_qpos, trunk_body_name
+from .model import SIDES, WAIST_JOINT, build_model, has_waist, posture_qpos, trunk_body_name
 
 __all__ = [
     "InverseDynamics",
@@ -131,6 +136,14 @@ def replay_states(
         qacc[:, v0 + 5] = _second_difference(yaw, dt)
     qvel[:, vadr] = _first_difference(q, dt)
     qacc[:, vadr] = _second_difference(q, dt)
+    if plan.waist is not None and has_waist(model):  # the upper body turns about the pelvis
+        w = model.joint(WAIST_JOINT).id
+        phi = np.asarray(plan.waist, dtype=float)
+        if phi.shape != (n,):
+            raise ValueError(f"plan.waist must be ({n},), got {phi.shape}")
+        qpos[:, model.jnt_qposadr[w]] = phi
+        qvel[:, model.jnt_dofadr[w]] = _first_difference(phi, dt)
+        qacc[:, model.jnt_dofadr[w]] = _second_difference(phi, dt)
     return qpos, qvel, qacc
 
 
@@ -173,6 +186,8 @@ class InverseDynamics:
         ankle: (N, 2, 3) ankle sites (left, right) in the replay, m.
         jac: (N, 2, 6, 6) per foot, the ankle site's [translation; rotation] Jacobian over that
             leg's six hinges (``plan.joint_names[6i:6i+6]``); None unless requested.
+        qfrc_waist: (N,) ``qfrc_inverse`` of the waist yaw hinge (``robot.waist_yaw``), N*m:
+            the waist servo's feed-forward (no contact above the waist); None without a waist.
     """
 
     force: np.ndarray
@@ -181,6 +196,7 @@ class InverseDynamics:
     qfrc_joints: np.ndarray
     ankle: np.ndarray
     jac: np.ndarray | None = None
+    qfrc_waist: np.ndarray | None = None
 
     def moment_about(self, p_world: np.ndarray) -> np.ndarray:
         """M_P = M_0 − P × F, (N, 3), N*m."""
@@ -245,8 +261,15 @@ def inverse_dynamics(
                 jac[k, i, 3:] = jr[:, leg_cols[i]]
     F, M0 = free_joint_wrench_world(qfrc[:, v0 : v0 + 6], xpos, xmat.reshape(n, 3, 3))
     zmp = np.column_stack([-M0[:, 1] / F[:, 2], M0[:, 0] / F[:, 2]])
+    waist = qfrc[:, int(m.jnt_dofadr[m.joint(WAIST_JOINT).id])].copy() if has_waist(m) else None
     return InverseDynamics(
-        force=F, moment_origin=M0, zmp=zmp, qfrc_joints=qfrc[:, vadr], ankle=ankle, jac=jac
+        force=F,
+        moment_origin=M0,
+        zmp=zmp,
+        qfrc_joints=qfrc[:, vadr],
+        ankle=ankle,
+        jac=jac,
+        qfrc_waist=waist,
     )
 
 
@@ -298,12 +321,15 @@ class FeedForward:
         delta: (N, 2) that compression per foot, m.
         jac: (N, 2, 6, 6) each ankle's [translation; rotation] Jacobian over its leg's hinges
             at the planned configuration (world frame, trunk fixed).
+        tau_waist: (N,) the waist yaw servo's torque, N*m (``InverseDynamics.qfrc_waist``:
+            nothing touches the upper body); None without a waist.
     """
 
     tau: np.ndarray
     dq_pads: np.ndarray
     delta: np.ndarray
     jac: np.ndarray
+    tau_waist: np.ndarray | None = None
 
 
 def feedforward_torques(plan: GaitPlan, model: mujoco.MjModel | None = None) -> np.ndarray:
@@ -349,7 +375,7 @@ def feedforward(
         dx = np.zeros((n, 2, 6, 1))
         dx[:, :, 2, 0] = -delta
         dq = np.linalg.solve(inv.jac, dx)[..., 0].reshape(n, 12)
-    return FeedForward(tau=tau, dq_pads=dq, delta=delta, jac=inv.jac)
+    return FeedForward(tau=tau, dq_pads=dq, delta=delta, jac=inv.jac, tau_waist=inv.qfrc_waist)
 
 
 def _copy_model(m: mujoco.MjModel) -> mujoco.MjModel:

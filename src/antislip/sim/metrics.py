@@ -30,6 +30,12 @@ sole that carries load and only rocks on an edge keeps its yaw.
 - ``torque_saturation_frac``: per joint, the fraction of steps its actuator was at its torque
   limit (above ``SATURATED`` of it); ``velocity_saturation_frac``: ... above its speed limit.
   ``*_max_frac``: the largest.
+- With the waist yaw joint (``robot.waist_yaw``): the waist servo in those per-joint dicts
+  (and in ``max_abs_torque_nm``) as ``waist_yaw``, its largest |φ| ``waist_max_abs_angle_rad``
+  and its tracking error max |φ − φ_ref| ``waist_max_tracking_error_rad`` (φ_ref the plan's
+  ``waist`` at the played sample, 0 without it). ``yaw_metrics_body`` says whose yaw the IMU
+  metrics are: ``trunk``, or ``pelvis`` with the waist (the IMU stays on the pelvis; the upper
+  body turns on it).
 
 The older metrics keep their meaning: IMU yaw (``max_abs_yaw_deg``, ``final_yaw_deg``); the
 F/T-sensor ZMP against the plan's reference over planned single support, leaving out
@@ -67,6 +73,7 @@ LOAD_FRACTION = 0.05  # [-] of the robot's weight: a foot above it is loaded
 FT_MIN_FZ = 20.0  # [N] a foot enters the F/T ZMP only with at least this normal force
 TOUCHDOWN_SKIP_S = 0.040  # [s] ZMP-error metrics leave out this long after each touch-down
 SATURATED = 0.99  # [-] of its torque limit: an actuator above this counts as saturated
+WAIST_KEY = "waist_yaw"  # the waist yaw joint's key in the per-joint saturation metrics
 
 #: The headline metrics of a run (the case tables, sweep rows).
 METRIC_KEYS = (
@@ -110,6 +117,8 @@ class Recording:
         actuator_force: (n, 12) servo torques, N*m (joint order).
         weight_n: the simulated robot's weight, N.
         mu: (n,) the floor's static friction at each step.
+        waist_q, waist_qd, waist_force: (n,) the waist yaw joint's angle (rad), speed (rad/s)
+            and servo torque (N*m) with ``robot.waist_yaw``; None without a waist.
     """
 
     dt: float
@@ -128,6 +137,9 @@ class Recording:
     actuator_force: np.ndarray
     weight_n: float
     mu: np.ndarray
+    waist_q: np.ndarray | None = None
+    waist_qd: np.ndarray | None = None
+    waist_force: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -241,6 +253,8 @@ def compute_metrics(
     velocity_limit_rad_s: np.ndarray,
     fell: bool,
     unstable: bool,
+    waist_torque_limit_nm: float | None = None,
+    waist_velocity_limit_rad_s: float | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The metrics of the module docstring, and the derived time series.
 
@@ -253,6 +267,8 @@ def compute_metrics(
         joint_names: the 12 joints in ``rec.q`` order.
         torque_limit_nm, velocity_limit_rad_s: (12,) actuator limits.
         fell, unstable: how the run ended.
+        waist_torque_limit_nm, waist_velocity_limit_rad_s: the waist yaw servo's limits
+            (``robot.waist``), needed when ``rec`` has the waist.
 
     Returns:
         (metrics, series): ``series`` holds ``zmp_measured`` (n, 2), ``zmp_pads`` (n, 2),
@@ -347,6 +363,19 @@ def compute_metrics(
     vel_sat = np.abs(rec.qd) > np.asarray(velocity_limit_rad_s)
     tsf = tau_sat.mean(axis=0) if n else np.zeros(len(joint_names))
     vsf = vel_sat.mean(axis=0) if n else np.zeros(len(joint_names))
+    sat_names = tuple(joint_names)
+    max_tau = np.max(np.abs(rec.actuator_force), 0) if n else np.zeros(0)
+    waist = rec.waist_q is not None
+    if waist:  # the waist servo alongside the legs
+        if waist_torque_limit_nm is None or waist_velocity_limit_rad_s is None:
+            raise ValueError("a recording with the waist needs the waist's limits")
+        wt = np.abs(rec.waist_force) >= waist_torque_limit_nm * SATURATED
+        wv = np.abs(rec.waist_qd) > waist_velocity_limit_rad_s
+        tsf = np.r_[tsf, wt.mean() if n else 0.0]
+        vsf = np.r_[vsf, wv.mean() if n else 0.0]
+        sat_names += (WAIST_KEY,)
+        if n:
+            max_tau = np.r_[max_tau, np.max(np.abs(rec.waist_force))]
 
     completed = bool(n and j[-1] == plan.t.size - 1 and not fell and not unstable)
     metrics: dict[str, Any] = {
@@ -372,18 +401,21 @@ def compute_metrics(
         "frac_single_support_mz_over_permissible": float(np.mean(over)) if over.size else None,
         "max_mz_ratio": _nanmax(ratio) if ratio.size else None,
         "max_abs_sole_mz_ss_nm": _nanmax(np.abs(sole_mz[ss_ok])) if np.any(ss_ok) else None,
-        "torque_saturation_frac": {nm: float(f) for nm, f in zip(joint_names, tsf)},
+        "torque_saturation_frac": {nm: float(f) for nm, f in zip(sat_names, tsf)},
         "torque_saturation_max_frac": float(np.max(tsf)) if tsf.size else 0.0,
-        "velocity_saturation_frac": {nm: float(f) for nm, f in zip(joint_names, vsf)},
+        "velocity_saturation_frac": {nm: float(f) for nm, f in zip(sat_names, vsf)},
         "velocity_saturation_max_frac": float(np.max(vsf)) if vsf.size else 0.0,
-        "max_abs_torque_nm": {
-            nm: float(v) for nm, v in zip(joint_names, np.max(np.abs(rec.actuator_force), 0))
-        }
-        if n
-        else {},
+        "max_abs_torque_nm": {nm: float(v) for nm, v in zip(sat_names, max_tau)} if n else {},
+        "yaw_metrics_body": "pelvis" if waist else "trunk",
         "distance_m": float(rec.base_pos[-1, 0] - rec.base_pos[0, 0]) if n else 0.0,
         "plan_wait_s": float(max(n - (j[-1] + 1), 0) * dt) if n else 0.0,
     }
+    if waist:
+        phi_ref = np.zeros(n) if plan.waist is None else np.asarray(plan.waist, dtype=float)[j]
+        metrics["waist_max_abs_angle_rad"] = float(np.max(np.abs(rec.waist_q))) if n else None
+        metrics["waist_max_tracking_error_rad"] = (
+            float(np.max(np.abs(rec.waist_q - phi_ref))) if n else None
+        )
     series = {
         "zmp_measured": zmp_measured,
         "zmp_pads": zmp_pads,

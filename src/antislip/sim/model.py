@@ -15,6 +15,12 @@ Kinematic tree (world x forward, y left, z up; angles in radians)::
       └ trunk            free joint ``root``; frame origin = pelvis (midpoint of the hip joints)
           ├ site imu     0.3 m above the pelvis: framequat / gyro / accelerometer sensors
           │              (+ sensor trunk_pos: the trunk frame origin)
+          ├ upper_body   only with ``robot.waist_yaw``: at the trunk frame's origin, hinge
+          │              ``waist_yaw`` (z, range robot.waist.position_limit_rad), servo
+          │              ``waist_yaw_servo`` (force limit robot.waist.torque_limit_nm), sensor
+          │              ``waist_yaw_q``; f = robot.waist.upper_body_fraction of the trunk's
+          │              mass and inertia at the trunk's mass centre, the trunk (pelvis) body
+          │              the rest. The IMU stays on the pelvis.
           └ {side}_thigh at (0, ±hip_width/2, 0): hinges {side}_hip_yaw (z), _hip_roll (x),
               │          _hip_pitch (y), in this order: R = Rz·Rx·Ry as kinematics.leg_fk
               └ {side}_shank at (0, 0, −thigh_length): hinge {side}_knee (y)
@@ -70,6 +76,10 @@ __all__ = [
     "write_mjcf",
     "SIDES",
     "IMU_HEIGHT",
+    "WAIST_JOINT",
+    "UPPER_BODY",
+    "add_upper_body",
+    "has_waist",
     "trunk_body_name",
     "foot_body_name",
     "sensor_name",
@@ -79,8 +89,15 @@ SIDES = ("left", "right")
 IMU_HEIGHT = 0.3  # [m] IMU site above the pelvis (in the chest)
 _AXES = {"z": (0.0, 0.0, 1.0), "x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0)}
 _JOINT_AXIS = dict(zip(LEG_JOINTS, ("z", "x", "y", "y", "y", "x"), strict=True))
+WAIST_JOINT = "waist_yaw"  # the hinge of ``robot.waist_yaw`` (its servo ``waist_yaw_servo``)
+UPPER_BODY = "upper_body"
 _SOLE_THICKNESS = 0.01  # [m] visual sole box
 _VIS_ALPHA = 1.0
+
+
+def has_waist(model: mujoco.MjModel) -> bool:
+    """True when the model has the waist yaw joint of ``robot.waist_yaw``."""
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, WAIST_JOINT) >= 0
 
 
 def trunk_body_name() -> str:
@@ -301,7 +318,16 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
     trunk.pos = [0.0, 0.0, geo.hip_height]
     fj = trunk.add_freejoint()
     fj.name = "root"
-    _inertial(trunk, r.mass.trunk, seg.trunk_com, seg.trunk_inertia)
+    if r.waist_yaw:  # the pelvis keeps (1 − f) of the trunk, the upper body f
+        f_u = r.waist.upper_body_fraction
+        _inertial(
+            trunk,
+            (1.0 - f_u) * r.mass.trunk,
+            seg.trunk_com,
+            [(1.0 - f_u) * v for v in seg.trunk_inertia],
+        )
+    else:
+        _inertial(trunk, r.mass.trunk, seg.trunk_com, seg.trunk_inertia)
     g = trunk.add_geom()
     g.name = "trunk_visual"
     g.type = mujoco.mjtGeom.mjGEOM_BOX
@@ -315,6 +341,8 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
     g.size = [0.05, 0.0, 0.0]
     _visual(g, (0.55, 0.6, 0.7, _VIS_ALPHA))
     add_trunk_sensors(spec, trunk)
+    if r.waist_yaw:
+        add_upper_body(spec, trunk, cfg)
 
     # ---------------------------------------------------------------- legs
     m_foot = r.mass.shank_foot * seg.foot_mass_fraction
@@ -387,7 +415,40 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
     tau_max, _ = leg_limits(cfg)
     for name, t_max in zip(JOINT_NAMES, tau_max, strict=True):
         add_servo(spec, name, sim.kp, sim.kv, t_max)
+    if r.waist_yaw:  # after the legs: the leg servos keep their actuator ids
+        add_joint_sensors(spec, (WAIST_JOINT,))
+        add_servo(spec, WAIST_JOINT, sim.kp, sim.kv, r.waist.torque_limit_nm)
     return spec
+
+
+def add_upper_body(spec: mujoco.MjSpec, trunk: mujoco.MjsBody, cfg: Config) -> mujoco.MjsBody:
+    """The upper body of ``robot.waist_yaw`` (module docstring): body ``upper_body`` at the
+    trunk frame's origin with the hinge ``waist_yaw`` about the pelvis's z axis (range
+    ``robot.waist.position_limit_rad``, the leg joints' armature and damping), mass
+    f·m_trunk at the trunk's mass centre, inertia f·I_trunk (f = ``upper_body_fraction``).
+    With the pelvis's (1 − f) share at the same centre, the whole robot's mass, mass centre
+    and (at φ = 0) inertia are the trunk's of the robot without the waist."""
+    r, seg = cfg.robot, cfg.robot.segments
+    f_u = r.waist.upper_body_fraction
+    body = trunk.add_body()
+    body.name = UPPER_BODY
+    body.pos = [0.0, 0.0, 0.0]
+    j = body.add_joint()
+    j.name = WAIST_JOINT
+    j.type = mujoco.mjtJoint.mjJNT_HINGE
+    j.axis = list(_AXES["z"])
+    j.armature = cfg.sim.armature
+    j.damping = [cfg.sim.joint_damping, 0.0, 0.0]
+    j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    j.range = [float(v) for v in r.waist.position_limit_rad]
+    _inertial(body, f_u * r.mass.trunk, seg.trunk_com, [f_u * v for v in seg.trunk_inertia])
+    g = body.add_geom()
+    g.name = "upper_body_visual"
+    g.type = mujoco.mjtGeom.mjGEOM_BOX
+    g.size = [0.09, 0.16, 0.1]
+    g.pos = [0.0, 0.0, 0.32]
+    _visual(g, (0.5, 0.55, 0.75, _VIS_ALPHA))
+    return body
 
 
 def build_model(cfg: Config, *, mu: float | None = None) -> mujoco.MjModel:

@@ -17,6 +17,11 @@ but drop the damping from its implicit integration while clamped, and a stiff, l
 (a foot, kv/I of 10⁴/s at 1 ms) then chatters between the two regimes at the limit; it stays
 as a backstop at 1.5x the limit. Joint ranges are MuJoCo joint limits.
 
+The waist yaw servo (``robot.waist_yaw``) is driven the same way, with the limits of
+``robot.waist`` (torque, speed); its target comes with each step (:meth:`Plant.step`,
+``waist``) and holds 0 when none does. Its angle, speed and torque are recorded
+(``Recording.waist_q``, ``waist_qd``, ``waist_force``).
+
 Faults (each off by default, ``sim.*``)
 ---------------------------------------
 - ``push``: ``xfrc_applied`` on the trunk, i.e. the force at the trunk's mass centre, world
@@ -55,7 +60,9 @@ from .inverse import pad_stiffness_per_foot
 from .metrics import FT_MIN_FZ, Recording
 from .model import (
     SIDES,
+    WAIST_JOINT,
     foot_body_name,
+    has_waist,
     leg_limits,
     posture_ctrl,
     posture_qpos,
@@ -111,6 +118,9 @@ class _Recorder:
         self.sens = np.zeros((n, model.nsensordata))
         self.act = np.zeros((n, 12))
         self.qd = np.zeros((n, 12))
+        self.waist = has_waist(model)
+        self.waist_f = np.zeros(n) if self.waist else None
+        self.waist_qd = np.zeros(n) if self.waist else None
         self.plan_index = np.zeros(n, dtype=np.int64)
         self.mu = np.zeros(n)
         self.q_adr = np.array([self.adr(f"{nm}_q") for nm in joint_names])
@@ -219,6 +229,15 @@ class _Recorder:
             actuator_force=self.act[:n].copy(),
             weight_n=weight_n,
             mu=self.mu[:n].copy(),
+            **(
+                dict(
+                    waist_q=sd[:, self.adr(f"{WAIST_JOINT}_q")].copy(),
+                    waist_qd=self.waist_qd[:n].copy(),
+                    waist_force=self.waist_f[:n].copy(),
+                )
+                if self.waist
+                else {}
+            ),
         )
 
     def _ft_cop(self, sd, site_pos, foot_mat, sub_com, g) -> tuple[np.ndarray, np.ndarray]:
@@ -299,6 +318,21 @@ class Plant:
         # implicit damping, and a stiff, light joint then chatters between the two regimes
         m.actuator_forcerange[self.act_ids, 0] = -SATURATION_BACKSTOP * self.tau_max
         m.actuator_forcerange[self.act_ids, 1] = SATURATION_BACKSTOP * self.tau_max
+        self.waist_act = None  # the waist yaw servo (robot.waist_yaw)
+        if has_waist(m):
+            w = cfg.robot.waist
+            self.waist_act = int(m.actuator(f"{WAIST_JOINT}_servo").id)
+            jw = m.joint(WAIST_JOINT).id
+            self.waist_qadr, self.waist_dof = int(m.jnt_qposadr[jw]), int(m.jnt_dofadr[jw])
+            self.waist_kp = float(m.actuator_gainprm[self.waist_act, 0])
+            self.waist_kv = float(-m.actuator_biasprm[self.waist_act, 2])
+            self.waist_tau_max = float(w.torque_limit_nm)
+            self.waist_v_max = float(w.velocity_limit_rad_s)
+            self.waist_hold = float(self._ctrl[self.waist_act])
+            m.actuator_forcerange[self.waist_act] = (
+                -SATURATION_BACKSTOP * self.waist_tau_max,
+                SATURATION_BACKSTOP * self.waist_tau_max,
+            )
         self.trunk = m.body(trunk_body_name()).id
         adr = lambda nm: int(m.sensor_adr[m.sensor(nm).id])  # noqa: E731
         self.layout = SensorLayout(
@@ -329,12 +363,22 @@ class Plant:
         self.cos_tilt = math.cos(math.radians(cfg.sim.fall_tilt_deg))
         self.fall_h = cfg.sim.fall_height
 
-    def reset(self, q0: np.ndarray, pelvis0: np.ndarray, lift0: float, ctrl0: np.ndarray) -> None:
+    def reset(
+        self,
+        q0: np.ndarray,
+        pelvis0: np.ndarray,
+        lift0: float,
+        ctrl0: np.ndarray,
+        waist0: tuple[float, float] | None = None,
+    ) -> None:
         """The initial state (module docstring): standing at ``pelvis0`` with joints ``q0``;
         ``lift0`` (m) raises the pelvis (the planned pad compensation at t = 0); ``ctrl0`` is
-        the first command (so the initial sensor readings see the servos holding the pose)."""
+        the first command (so the initial sensor readings see the servos holding the pose);
+        ``waist0``: the waist's angle and first target (default: held at its posture)."""
         m, d = self.model, self.data
         self._ctrl[self.act_ids] = ctrl0
+        if self.waist_act is not None and waist0 is not None:
+            self._ctrl[self.waist_act] = waist0[1]
         d.ctrl[:] = self._ctrl
         d.qpos[:] = posture_qpos(m)
         slides = np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_SLIDE)
@@ -342,6 +386,8 @@ class Plant:
         d.qpos[:3] = np.asarray(pelvis0) - np.array([0.0, 0.0, defl - lift0])
         d.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
         d.qpos[self.qadr] = q0
+        if self.waist_act is not None and waist0 is not None:
+            d.qpos[self.waist_qadr] = waist0[0]
         d.qpos[m.jnt_qposadr[slides]] = defl
         mujoco.mj_forward(m, d)
 
@@ -361,9 +407,10 @@ class Plant:
             sd[va : va + 3].copy(),
         )
 
-    def step(self, ctrl: np.ndarray, plan_index: int) -> str | None:
-        """Apply one command (actuator targets in joint order) and step. Returns None, or why
-        the run must stop: ``"fell"`` or the instability."""
+    def step(self, ctrl: np.ndarray, plan_index: int, waist: float | None = None) -> str | None:
+        """Apply one command (actuator targets in joint order; ``waist``: the waist yaw
+        servo's target, None: hold its posture) and step. Returns None, or why the run must
+        stop: ``"fell"`` or the instability."""
         m, d, k = self.model, self.data, self.k
         if k == self.floor_k:
             m.geom_friction[self.pads, 0] = self.floor_mu
@@ -382,10 +429,24 @@ class Plant:
         if np.any(tau > hi) or np.any(tau < lo):
             ctrl = q + (np.clip(tau, lo, hi) + self.kv * v) / self.kp
         self._ctrl[self.act_ids] = ctrl
+        wa = self.waist_act
+        if wa is not None:  # the same driver saturation, scalar
+            uw = self.waist_hold if waist is None else float(waist)
+            qw, vw = float(d.qpos[self.waist_qadr]), float(d.qvel[self.waist_dof])
+            kpw, kvw, tw = self.waist_kp, self.waist_kv, self.waist_tau_max
+            hi_w = 0.0 if vw > self.waist_v_max else tw
+            lo_w = 0.0 if vw < -self.waist_v_max else -tw
+            tau_w = kpw * (uw - qw) - kvw * vw
+            if tau_w > hi_w or tau_w < lo_w:
+                uw = qw + (min(max(tau_w, lo_w), hi_w) + kvw * vw) / kpw
+            self._ctrl[wa] = uw
         d.ctrl[:] = self._ctrl
         mujoco.mj_step(m, d)
         rec = self.rec
         rec.record(k, d, self.act_ids, v)
+        if wa is not None:
+            rec.waist_f[k] = d.actuator_force[wa]
+            rec.waist_qd[k] = vw
         rec.plan_index[k] = plan_index
         rec.mu[k] = self.mu
         self.k = k + 1

@@ -101,6 +101,9 @@ class SimResult:
             ``dcm_error`` (n, 2), ``com_offset`` (n, 2), ``foot_dz`` (n, 2), ``foot_dtheta``
             (n, 2, 2), ``com_estimated`` (n, 3), ``contact`` (n, 2), ``waiting`` (n,).
         metrics: scalar results (:mod:`antislip.sim.metrics` and :func:`simulate`).
+        waist: with ``robot.waist_yaw``, the waist yaw joint's ``q`` (n,) and ``q_ref`` (n,)
+            (rad, φ and the plan's φ_ref at ``plan_index``), ``target`` (n,) (the servo target
+            sent, before the driver's saturation, rad) and ``torque`` (n,) (N*m); else empty.
     """
 
     t: np.ndarray
@@ -125,6 +128,7 @@ class SimResult:
     actuator_force: np.ndarray
     controller: dict[str, np.ndarray] = field(default_factory=dict)
     metrics: dict[str, Any] = field(default_factory=dict)
+    waist: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def fell(self) -> bool:
@@ -140,6 +144,7 @@ class SimResult:
         """The time series by name (what ``sim.npz`` holds; the controller's as ``ctrl_*``)."""
         out = {k: getattr(self, k) for k in ARRAY_NAMES}
         out.update({f"ctrl_{k}": v for k, v in self.controller.items()})
+        out.update({f"waist_{k}": v for k, v in self.waist.items()})
         return out
 
     def save(self, out_dir: str | Path) -> tuple[Path, Path]:
@@ -192,11 +197,18 @@ def simulate(
         ``samples_simulated``; ``max_joint_tracking_error_rad``; ``realtime_factor``
         (simulated time / wall time of the stepping loop), ``steps_per_s``, ``sim_time_s``,
         ``wall_time_s`` (the stepping loop), ``setup_time_s`` (model, feed-forward,
-        controller); ``max_abs_feedforward_nm``; and the settings used.
+        controller); ``max_abs_feedforward_nm``; and the settings used. With
+        ``robot.waist_yaw`` (``waist_yaw: true``): the waist servo's target each step is the
+        plan's at the sample the controller plays, u = φ_ref + (kv/kp)φ̇_ref + τ_ff/kp
+        (:class:`~antislip.sim.controllers.WaistReference`; the rate term dropped while the
+        plan's clock holds a sample), open loop; ``max_abs_waist_feedforward_nm`` and the
+        waist metrics of :mod:`antislip.sim.metrics`; :attr:`SimResult.waist`.
 
     Raises:
-        ValueError: ``plan.q`` has the wrong shape or non-finite values, or the plan's dt is not
-            ``sim.timestep``. A fall or a MuJoCo instability never raises (see ``metrics``).
+        ValueError: ``plan.q`` (or ``plan.waist``) has the wrong shape or non-finite values, or
+            the plan's dt is not ``sim.timestep``. ConfigError: a plan that moves the waist with
+            ``sim.step_adjustment`` (the replanner keeps no waist track yet). A fall or a
+            MuJoCo instability never raises (see ``metrics``).
     """
     t_setup = time.perf_counter()
     cfg = plan.config
@@ -220,6 +232,12 @@ def simulate(
             "sim.timestep",
             sim.timestep,
             f"must equal the plan's sample period {dt:g} s (planner.dt; one plan sample a step)",
+        )
+    if plan.waist is not None and sim.step_adjustment:
+        raise ConfigError(
+            "sim.step_adjustment",
+            True,
+            "a plan that moves the waist (plan.waist) is not replanned yet; set it false",
         )
     mu_used = cfg.ground.mu_static if mu is None else float(mu)
     pads_used = sim.compensate_pads and sim.feedforward == "inverse_dynamics"
@@ -261,17 +279,31 @@ def simulate(
         n_max = n_plan
         ctrl = OpenLoopPlayback(ref)
     plant = Plant(cfg, nominal, names, n_max, mu_used)
-    plant.reset(ref.q[0], plan.pelvis[0], ref.lift0, ref.ctrl(0))
+    wref = ref.waist  # the waist yaw servo's open-loop reference (robot.waist_yaw)
+    if wref is not None:
+        w_move, w_hold = wref.targets()
+        w_sent = np.zeros(n_max)
+        plant.reset(ref.q[0], plan.pelvis[0], ref.lift0, ref.ctrl(0), (float(wref.q[0]), w_move[0]))
+    else:
+        plant.reset(ref.q[0], plan.pelvis[0], ref.lift0, ref.ctrl(0))
     sensors = SensorModel(plant.layout, sim.noise, sim.latency_steps)
     truth = sim.state == "ground_truth"
     setup = time.perf_counter() - t_setup
 
     why: str | None = None
     t0 = time.perf_counter()
+    j_last = -1
     for k in range(n_max):
         reading = sensors.read(plant.sensordata) if stabilized else None
         u = ctrl.command(k, reading, plant.truth() if truth else None)
-        why = plant.step(u, ctrl.plan_index)
+        j = ctrl.plan_index
+        if wref is not None:  # the plan's waist at the sample played; no rate while it waits
+            uw = w_hold[j] if j == j_last else w_move[j]
+            w_sent[k] = uw
+            j_last = j
+            why = plant.step(u, j, uw)
+        else:
+            why = plant.step(u, j)
         if why is not None or ctrl.done:
             break
         if progress is not None and k % PROGRESS_EVERY == 0:
@@ -297,6 +329,10 @@ def simulate(
         velocity_limit_rad_s=plant.v_max,
         fell=fell,
         unstable=instability is not None,
+        waist_torque_limit_nm=cfg.robot.waist.torque_limit_nm if wref is not None else None,
+        waist_velocity_limit_rad_s=cfg.robot.waist.velocity_limit_rad_s
+        if wref is not None
+        else None,
     )
     log = {k: v[:n] for k, v in ctrl.log().items()}  # one row per recorded step
     if log and n:  # the stabilizer's effort: how far it moved the CoM and turned the feet
@@ -340,6 +376,7 @@ def simulate(
             "instability": instability,
             "max_joint_tracking_error_rad": float(np.max(np.abs(rec.q - q_plan))) if n else None,
             "max_abs_feedforward_nm": float(np.max(np.abs(ref.tau_ff))),
+            "waist_yaw": wref is not None,
             "realtime_factor": sim_time / wall if wall > 0 else float("inf"),
             "steps_per_s": n / wall if wall > 0 else float("inf"),
             "sim_time_s": sim_time,
@@ -359,8 +396,18 @@ def simulate(
         "actuator_force": rec.actuator_force,
         **{k: series[k] for k in ARRAY_NAMES if k in series},
     }
+    waist = {}
+    if wref is not None:
+        metrics["max_abs_waist_feedforward_nm"] = float(np.max(np.abs(wref.tau_ff)))
+        waist = {
+            "q": rec.waist_q,
+            "q_ref": wref.q[rec.plan_index],
+            "target": w_sent[:n],
+            "torque": rec.waist_force,
+        }
     return SimResult(
         **{k: _readonly(arrays[k]) for k in ARRAY_NAMES},
         controller={k: _readonly(v) for k, v in log.items()},
         metrics=metrics,
+        waist={k: _readonly(v) for k, v in waist.items()},
     )
