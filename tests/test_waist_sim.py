@@ -26,6 +26,7 @@ INERTIA_TOL = 1e-9  # kg*m², the whole robot's inertia at φ = 0 against the ro
 YAW_MOMENT_REL_TOL = 0.05  # of max |I_u φ̈|
 YAW_AXIS_FIT_REL_TOL = 1e-3  # the least-squares factor of φ̈ against f I_zz + f m |c_xy|²
 TRACK_TOL = 2e-3  # rad, |φ − φ_ref| of a waist swing within the servo's limits
+TRACK_TOL_WAIT = 3e-2  # rad, the same when the reference stops at the lift-offs' waits
 TRACK_TOL_SATURATED = 1e-2  # rad, the same at ±0.4 rad, where the servo's torque saturates
 AMPLITUDE = 0.3  # rad, the waist swing within the servo's limits (peak rate 1.85 rad/s)
 AMPLITUDE_FAST = 0.4  # rad, the brief's swing (peak rate 2.5 rad/s: kp dt φ̇ ≈ 100 N*m)
@@ -271,6 +272,28 @@ def test_saved_run_has_the_waist_series_and_metrics(short_plan, tmp_path):
     assert mt["waist_max_tracking_error_rad"] <= TRACK_TOL
     assert {"waist_max_abs_angle_rad", "max_abs_waist_feedforward_nm"} <= set(mt)
     assert "waist_yaw" in mt["max_abs_torque_nm"]
+
+
+def test_waist_waits_with_the_plan_clock(short_plan, models):
+    """While a lift-off waits for the load, the waist's target is the held sample's, without
+    the rate term (a waist still turning at the lift-off)"""
+    cfg = short_plan.config.with_overrides({"sim.stabilizer.liftoff_load_fraction": 0.999})
+    p = dataclasses.replace(short_plan, config=cfg)
+    phi = np.roll(waist_track(p, AMPLITUDE)[0], -60)  # turning at each lift-off
+    pw = dataclasses.replace(p, waist=phi, waist_acc=np.gradient(np.gradient(phi, p.dt), p.dt))
+    r = simulate(pw)
+    assert r.completed and r.metrics["plan_waits"] >= 1
+    wref = joint_reference(
+        pw, models[1], feedforward_mode=cfg.sim.feedforward, compensate_pads=False,
+        kp=cfg.sim.kp, kv=cfg.sim.kv,
+    ).waist  # fmt: skip
+    waiting = r.controller["waiting"]
+    j = r.plan_index
+    np.testing.assert_allclose(r.waist["target"][waiting], wref.u_hold[j[waiting]], atol=1e-12)
+    np.testing.assert_allclose(r.waist["target"][~waiting], wref.u[j[~waiting]], atol=1e-12)
+    assert np.max(np.abs(wref.qd[j[waiting]])) > 0.1  # rad/s: the hold matters
+    # the reference stops dead at each wait, the upper body a little after it
+    assert r.metrics["waist_max_tracking_error_rad"] <= TRACK_TOL_WAIT
 
 
 def test_a_waist_motion_is_not_replanned(short_plan):

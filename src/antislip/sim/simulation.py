@@ -292,15 +292,15 @@ def simulate(
 
     why: str | None = None
     t0 = time.perf_counter()
-    j_last = -1
     for k in range(n_max):
         reading = sensors.read(plant.sensordata) if stabilized else None
         u = ctrl.command(k, reading, plant.truth() if truth else None)
         j = ctrl.plan_index
         if wref is not None:  # the plan's waist at the sample played; no rate while it waits
-            uw = w_hold[j] if j == j_last else w_move[j]
+            # (the stabilizer counts the steps of a wait at a lift-off in `wait`, and plays its
+            # legs' held targets then: the waist does the same)
+            uw = w_hold[j] if getattr(ctrl, "wait", 0) > 0 else w_move[j]
             w_sent[k] = uw
-            j_last = j
             why = plant.step(u, j, uw)
         else:
             why = plant.step(u, j)
