@@ -45,3 +45,14 @@ def test_a_described_robot_is_refused():
     g1 = load_config(Path(__file__).parents[1] / "examples" / "g1.yaml")
     with pytest.raises(ConfigError, match="robot.waist_yaw|robot.description"):
         compare_strategies(g1, simulate_walks=False)
+
+
+@pytest.mark.slow
+def test_every_strategy_walks_slip_free_in_mujoco(tmp_path):
+    """Headline (docs/results/strategies): each strategy at its minimum cycle, stabilized,
+    20 strides, completes within 0.2° of foot slip; the yaw metrics are the pelvis's."""
+    rows, _ = compare_strategies(CFG.with_overrides({"gait.steps": 20}), out_dir=tmp_path)
+    for r in rows:
+        assert r["completed"] and r["yaw_metrics_body"] == "pelvis"
+        assert r["total_foot_yaw_slip_deg"] <= 0.2
+    assert (tmp_path / "yaw_moment_strategies.png").stat().st_size > 10_000

@@ -116,6 +116,18 @@ antislip turning $T --set gait.step_length=0 --set robot.actuators.torque_limit_
   --out "$R/turning/in_place_hip_yaw_300" --quiet
 antislip limits --json $T --set gait.step_length=0.3 > "$R/turning/limits_arc_1m.json"
 antislip limits --json $T --set gait.step_length=0 > "$R/turning/limits_in_place.json"
+# the three yaw strategies on the Table 1 robot with a waist: at the default gait (stabilized,
+# 20 strides; again with a 300 N*m waist servo), and each strategy's fastest gait, simulated
+antislip strategies --out "$R/strategies" --quiet
+antislip strategies --set robot.waist.torque_limit_nm=300 --out "$R/strategies_waist_300" --quiet
+for st in swing_shaping counter_rotation both; do
+  antislip fastest --set robot.waist_yaw=true --set planner.yaw_strategy=$st \
+    --out "$R/strategies/fastest_$st" --quiet
+  antislip simulate --config "$R/strategies/fastest_$st/fastest.yaml" --control stabilized \
+    --set gait.steps=20 --out "$R/strategies/fastest_$st/sim" --quiet
+  mv "$R/strategies/fastest_$st/sim/metrics.json" "$R/strategies/fastest_$st/metrics_20.json"
+  rm -r "$R/strategies/fastest_$st/sim"
+done
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"

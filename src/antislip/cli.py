@@ -425,7 +425,8 @@ def cmd_strategies(args: argparse.Namespace) -> int:
     _at_least_one(args, "strides")
     cfg = cfg.with_overrides({"gait.steps": args.strides})
     rows, extra = compare_strategies(cfg, simulate_walks=not args.no_sim, out_dir=args.out)
-    print(strategies_markdown(rows, extra["bound"]), end="")
+    if not args.quiet:
+        print(strategies_markdown(rows, extra["bound"]), end="")
     print(f"wrote {Path(args.out)}/strategies.md, strategies.json and yaw_moment_strategies.png")
     return 0
 
@@ -717,6 +718,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--strides", type=int, default=20, help="strides per walk (default 20)")
     p.add_argument("--no-sim", action="store_true", help="plan only (no MuJoCo walks)")
+    p.add_argument("--quiet", action="store_true", help="print only where the files went")
     p.set_defaults(func=cmd_strategies)
 
     p = sub.add_parser("fastest", help="fastest slip-free gait of the configured robot")

@@ -85,11 +85,16 @@ def compare_strategies(
                         "max_stance_foot_yaw_slip_deg",
                         "torque_saturation_max_frac",
                         "yaw_metrics_body",
+                        "waist_max_abs_angle_rad",
+                        "waist_max_tracking_error_rad",
                     )
                 }
             )
             row["max_abs_torque_nm"] = m.get("max_abs_torque_nm")
             row["max_abs_velocity_rad_s"] = m.get("max_abs_velocity_rad_s")
+            row["waist_torque_saturation_frac"] = (m.get("torque_saturation_frac") or {}).get(
+                "waist_yaw"
+            )
         rows.append(row)
     base = rows[0]["speed_kmh"]
     for r in rows:
@@ -209,14 +214,17 @@ def strategies_markdown(rows: list[dict[str, Any]], bound: dict[str, Any]) -> st
     """The comparison table, then the upper body's bound."""
     lines = [
         "| strategy | swing | cycle s | speed km/h | vs swing shaping | "
-        "planned max \\|M_z\\|/T_fcri | waist max rad | rad/s | N·m | foot slip ° | walk |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "planned max \\|M_z\\|/T_fcri | waist max rad | rad/s | N·m | foot slip ° | "
+        "waist saturated % | waist tracking mrad | walk |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if "completed" not in r:
-            walk, slip = "not simulated", "—"
+            walk, slip, sat, track = "not simulated", "—", "—", "—"
         else:
             slip = f"{r['total_foot_yaw_slip_deg']:.3f}"
+            sat = f"{100 * (r['waist_torque_saturation_frac'] or 0.0):.1f}"
+            track = f"{1000 * (r['waist_max_tracking_error_rad'] or 0.0):.1f}"
             walk = (
                 "completed"
                 if r["completed"]
@@ -227,7 +235,7 @@ def strategies_markdown(rows: list[dict[str, Any]], bound: dict[str, Any]) -> st
             f"| {r['strategy']} | {r['swing_x']} | {r['cycle_s']:.4f} | {r['speed_kmh']:.3f} | "
             f"{100 * r['speed_vs_swing_shaping']:+.1f} % | {r['plan_mz_ratio_max']:.3f} | "
             f"{r['waist_max_abs_rad']:.2f} | {r['waist_max_abs_rate_rad_s']:.2f} | "
-            f"{r['waist_max_abs_torque_nm']:.1f} | {slip} | {walk} |"
+            f"{r['waist_max_abs_torque_nm']:.1f} | {slip} | {sat} | {track} | {walk} |"
         )
     lines.append("")
     for k, v in bound.items():

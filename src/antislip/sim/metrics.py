@@ -365,6 +365,7 @@ def compute_metrics(
     vsf = vel_sat.mean(axis=0) if n else np.zeros(len(joint_names))
     sat_names = tuple(joint_names)
     max_tau = np.max(np.abs(rec.actuator_force), 0) if n else np.zeros(0)
+    max_qd = np.max(np.abs(rec.qd), 0) if n else np.zeros(0)
     waist = rec.waist_q is not None
     if waist:  # the waist servo alongside the legs
         if waist_torque_limit_nm is None or waist_velocity_limit_rad_s is None:
@@ -376,6 +377,7 @@ def compute_metrics(
         sat_names += (WAIST_KEY,)
         if n:
             max_tau = np.r_[max_tau, np.max(np.abs(rec.waist_force))]
+            max_qd = np.r_[max_qd, np.max(np.abs(rec.waist_qd))]
 
     completed = bool(n and j[-1] == plan.t.size - 1 and not fell and not unstable)
     metrics: dict[str, Any] = {
@@ -406,6 +408,7 @@ def compute_metrics(
         "velocity_saturation_frac": {nm: float(f) for nm, f in zip(sat_names, vsf)},
         "velocity_saturation_max_frac": float(np.max(vsf)) if vsf.size else 0.0,
         "max_abs_torque_nm": {nm: float(v) for nm, v in zip(sat_names, max_tau)} if n else {},
+        "max_abs_velocity_rad_s": {nm: float(v) for nm, v in zip(sat_names, max_qd)} if n else {},
         "yaw_metrics_body": "pelvis" if waist else "trunk",
         "distance_m": float(rec.base_pos[-1, 0] - rec.base_pos[0, 0]) if n else 0.0,
         "plan_wait_s": float(max(n - (j[-1] + 1), 0) * dt) if n else 0.0,
