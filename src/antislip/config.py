@@ -255,8 +255,10 @@ class FeetConfig:
 class WaistConfig:
     """The waist yaw joint of ``robot.waist_yaw`` (the Table 1 robot, beyond the paper): the
     trunk splits into a pelvis and an upper body that turns about the pelvis's vertical axis.
-    The upper body keeps ``upper_body_fraction`` of the trunk's mass and yaw inertia (its mass
-    centre on the joint's axis); the pelvis the rest.
+    The upper body keeps ``upper_body_fraction`` of the trunk's mass and inertia, at the trunk's
+    mass centre (``robot.segments.trunk_com``: 14 mm behind the axis by default, which the
+    multibody model and the simulator keep and the three-mass planning leaves out); the pelvis
+    the rest.
 
     Attributes:
         position_limit_rad: the joint's range, rad.

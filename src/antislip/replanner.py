@@ -292,7 +292,14 @@ def replan_walk(
 
 
 def _refuse_turning(plan: GaitPlan) -> None:
-    """The corrections here are a straight walk's: a turning plan gets one named error."""
+    """The corrections here are a straight walk's without a turning upper body: a turning plan
+    (or one whose waist turns) gets one named error."""
+    if getattr(plan, "waist", None) is not None:
+        raise ConfigError(
+            "planner.yaw_strategy",
+            plan.config.planner.yaw_strategy,
+            "replanning does not move the upper body yet (use swing_shaping to replan)",
+        )
     if getattr(plan, "yaw", None) is not None:
         raise ConfigError(
             "gait.turn_per_step",
