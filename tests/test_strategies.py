@@ -56,3 +56,15 @@ def test_every_strategy_walks_slip_free_in_mujoco(tmp_path):
         assert r["completed"] and r["yaw_metrics_body"] == "pelvis"
         assert r["total_foot_yaw_slip_deg"] <= 0.2
     assert (tmp_path / "yaw_moment_strategies.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_the_fastest_gait_of_both():
+    """Headline (README, docs/results/strategies/fastest_both): 3.552 km/h, 6.7 % over swing
+    shaping's 3.330 (docs/results/strategies/fastest_swing_shaping), the legs' joint speed
+    binding."""
+    from antislip.fastest import fastest_gait
+
+    res = fastest_gait(CFG.with_overrides({"robot.waist_yaw": True,
+                                           "planner.yaw_strategy": "both"}))  # fmt: skip
+    assert res.speed_kmh == pytest.approx(3.552, abs=0.005)
