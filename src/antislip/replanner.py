@@ -291,6 +291,63 @@ def replan_walk(
     return run(plan, t, state, footholds, horizon, dcm_gain_per_s, clip_zmp, mpend_tol_nm)
 
 
+def _checked_inputs(plan: GaitPlan, t: float, state, horizon, dcm_gain_per_s):
+    """(k, c0, v0, k_gain) of a replan's arguments, each checked (a named error otherwise)."""
+    if plan.summary.get("replan") is not None:
+        raise ConfigError("plan", "a replanned part", "replan the whole walk's plan")
+    k = _sample(plan, t)
+    if not isinstance(state, CoMState):
+        raise ConfigError("state", type(state).__name__, "must be an antislip.CoMState")
+    c0 = _vec2("state.p_world_com", state.p_world_com)
+    v0 = _vec2("state.v_world_com", state.v_world_com)
+    if horizon is not None and not (isinstance(horizon, int) and horizon >= 1):
+        raise ConfigError("horizon", horizon, "must be a whole number of swings >= 1, or None")
+    kgain = float(dcm_gain_per_s)
+    if not (math.isfinite(kgain) and 0.0 < kgain <= 100.0):
+        raise ConfigError("dcm_gain_per_s", dcm_gain_per_s, "must be in (0, 100] 1/s")
+    return k, c0, v0, kgain
+
+
+def _check_knee(cfg, t: np.ndarray, q: np.ndarray, leg_limits) -> None:
+    """A moved foot within the legs' reach: both knees bent at least
+    ``fastest.knee_margin_rad`` (signed by :func:`antislip.fastest._leg_limits`), or a named
+    error at the first sample (t from the returned part's first sample)."""
+    knee = leg_limits(cfg)[1] * q[:, [3, 9]]
+    j, leg = np.unravel_index(int(np.argmin(knee)), knee.shape)
+    if knee[j, leg] < cfg.fastest.knee_margin_rad:
+        raise InfeasibleGait(
+            "leg reach: the knee nearly straight (fastest.knee_margin_rad)",
+            float(knee[j, leg]),
+            cfg.fastest.knee_margin_rad,
+            "rad",
+            f"{('left', 'right')[leg]} knee at t = {t[j]:.3f} s: the moved "
+            "foothold is out of reach",
+        )
+
+
+def _part(
+    plan: GaitPlan, k: int, k1: int, timeline: Timeline, record: dict, ratio, arrays: dict
+) -> GaitPlan:
+    """The replanned samples k to k1 as a :class:`GaitPlan` (``arrays``: its series) with the
+    replan's ``record`` and peak |M_z| / T_fcri in its summary."""
+    summary = {
+        "replan": record,
+        "mz_ratio_max": ratio,
+        "case": plan.case,
+        "model": plan.config.planner.model,
+    }
+    return GaitPlan(
+        t=plan.t[k:k1],
+        joint_names=plan.joint_names,
+        case=plan.case,
+        config=plan.config,
+        timeline=timeline,
+        limits=plan.limits,
+        summary=summary,
+        **arrays,
+    )
+
+
 def _refuse_turning(plan: GaitPlan) -> None:
     """The corrections here are a straight walk's without a turning upper body: a turning plan
     (or one whose waist turns) gets one named error."""
@@ -323,18 +380,7 @@ def _replan_walk_plain(
     cfg = plan.config
     r, pl, gait = cfg.robot, cfg.planner, cfg.gait
     g, dt = pl.gravity, plan.dt
-    if plan.summary.get("replan") is not None:
-        raise ConfigError("plan", "a replanned part", "replan the whole walk's plan")
-    k = _sample(plan, t)
-    if not isinstance(state, CoMState):
-        raise ConfigError("state", type(state).__name__, "must be an antislip.CoMState")
-    c0 = _vec2("state.p_world_com", state.p_world_com)
-    v0 = _vec2("state.v_world_com", state.v_world_com)
-    if horizon is not None and not (isinstance(horizon, int) and horizon >= 1):
-        raise ConfigError("horizon", horizon, "must be a whole number of swings >= 1, or None")
-    kgain = float(dcm_gain_per_s)
-    if not (math.isfinite(kgain) and 0.0 < kgain <= 100.0):
-        raise ConfigError("dcm_gain_per_s", dcm_gain_per_s, "must be in (0, 100] 1/s")
+    k, c0, v0, kgain = _checked_inputs(plan, t, state, horizon, dcm_gain_per_s)
     tl = plan.timeline
     n_all = plan.t.size
     swings = tl.swings
@@ -659,17 +705,7 @@ def _replan_walk_plain(
     if moved:  # a moved foot within the legs' reach, the knee still bent (fastest.knee_margin)
         from .fastest import _leg_limits
 
-        knee = _leg_limits(cfg)[1] * q[:, [3, 9]]
-        j, leg = np.unravel_index(int(np.argmin(knee)), knee.shape)
-        if knee[j, leg] < cfg.fastest.knee_margin_rad:
-            raise InfeasibleGait(
-                "leg reach: the knee nearly straight (fastest.knee_margin_rad)",
-                float(knee[j, leg]),
-                cfg.fastest.knee_margin_rad,
-                "rad",
-                f"{('left', 'right')[leg]} knee at t = {plan.t[k + j]:.3f} s: the moved "
-                "foothold is out of reach",
-            )
+        _check_knee(cfg, plan.t[k:], q, _leg_limits)
     sub = [
         dataclasses.replace(sw, k0=sw.k0 - k)
         for i, sw in enumerate(tl2.swings)
@@ -685,52 +721,27 @@ def _replan_walk_plain(
         t_ss=tl.t_ss,
         t_ds=tl.t_ds,
     )
-    summary = {
-        "replan": {
-            "t_s": float(plan.t[k]),
-            "k0": k,
-            "samples": n_out,
-            "horizon_swings": horizon,
-            "dcm_error_m": dxi0.tolist(),
-            "zmp_offset_p0_m": p0.tolist(),
-            "dcm_error_left_m": (dxi0 - (dc[0] + dv[0] / omega)).tolist(),
-            "dcm_gain_per_s": kgain,
-            "footholds_moved": moved,
-            "swings_resolved": sorted(solved_any),
-            "rounds": rounds,
-        },
-        "mz_ratio_max": ratio,
-        "case": plan.case,
-        "model": pl.model,
+    record = {
+        "t_s": float(plan.t[k]),
+        "k0": k,
+        "samples": n_out,
+        "horizon_swings": horizon,
+        "dcm_error_m": dxi0.tolist(),
+        "zmp_offset_p0_m": p0.tolist(),
+        "dcm_error_left_m": (dxi0 - (dc[0] + dv[0] / omega)).tolist(),
+        "dcm_gain_per_s": kgain,
+        "footholds_moved": moved,
+        "swings_resolved": sorted(solved_any),
+        "rounds": rounds,
     }
-    frag = GaitPlan(
-        t=plan.t[k:k1],
-        com=com,
-        com_vel=com_vel,
-        com_acc=com_acc3,
-        zmp_ref=zmp_ref,
-        zmp_pend_ref=zmp_pend_ref,
-        zmp_pend=zmp_pend_new,
-        zmp_model=zmp_model,
-        ankle_left=pos[0],
-        ankle_right=pos[1],
-        ankle_acc_left=acc[0],
-        ankle_acc_right=acc[1],
-        pelvis=pelvis,
-        support=support,
-        mz_required=mz_required,
-        mz_pend=mz_pend_all,
-        t_fcri=tf,
-        q=q,
-        joint_names=plan.joint_names,
-        case=plan.case,
-        config=cfg,
-        timeline=tl_out,
-        limits=plan.limits,
-        summary=summary,
-        zmp_three_mass=zmp_3m,
-        mz_three_mass=mz_3m,
-    )
+    arrays = dict(
+        com=com, com_vel=com_vel, com_acc=com_acc3, zmp_ref=zmp_ref,
+        zmp_pend_ref=zmp_pend_ref, zmp_pend=zmp_pend_new, zmp_model=zmp_model,
+        ankle_left=pos[0], ankle_right=pos[1], ankle_acc_left=acc[0], ankle_acc_right=acc[1],
+        pelvis=pelvis, support=support, mz_required=mz_required, mz_pend=mz_pend_all,
+        t_fcri=tf, q=q, zmp_three_mass=zmp_3m, mz_three_mass=mz_3m,
+    )  # fmt: skip
+    frag = _part(plan, k, k1, tl_out, record, ratio, arrays)
     return Replanned(frag, k, tl2)
 
 
@@ -931,18 +942,7 @@ def _replan_walk_fast(
     cfg = plan.config
     r, pl, gait = cfg.robot, cfg.planner, cfg.gait
     g, dt = pl.gravity, plan.dt
-    if plan.summary.get("replan") is not None:
-        raise ConfigError("plan", "a replanned part", "replan the whole walk's plan")
-    k = _sample(plan, t)
-    if not isinstance(state, CoMState):
-        raise ConfigError("state", type(state).__name__, "must be an antislip.CoMState")
-    c0 = _vec2("state.p_world_com", state.p_world_com)
-    v0 = _vec2("state.v_world_com", state.v_world_com)
-    if horizon is not None and not (isinstance(horizon, int) and horizon >= 1):
-        raise ConfigError("horizon", horizon, "must be a whole number of swings >= 1, or None")
-    kgain = float(dcm_gain_per_s)
-    if not (math.isfinite(kgain) and 0.0 < kgain <= 100.0):
-        raise ConfigError("dcm_gain_per_s", dcm_gain_per_s, "must be in (0, 100] 1/s")
+    k, c0, v0, kgain = _checked_inputs(plan, t, state, horizon, dcm_gain_per_s)
     tl = plan.timeline
     n_all = plan.t.size
     swings = tl.swings
@@ -1288,17 +1288,7 @@ def _replan_walk_fast(
     ):
         from .fastest import _leg_limits
 
-        knee = _leg_limits(cfg)[1] * q[:, [3, 9]]
-        j, leg = np.unravel_index(int(np.argmin(knee)), knee.shape)
-        if knee[j, leg] < cfg.fastest.knee_margin_rad:
-            raise InfeasibleGait(
-                "leg reach: the knee nearly straight (fastest.knee_margin_rad)",
-                float(knee[j, leg]),
-                cfg.fastest.knee_margin_rad,
-                "rad",
-                f"{('left', 'right')[leg]} knee at t = {plan.t[k + j]:.3f} s: the moved "
-                "foothold is out of reach",
-            )
+        _check_knee(cfg, plan.t[k:], q, _leg_limits)
     sub = [
         Swing(sw.leg, sw.k0 - k, sw.n, sw.p_from, sw.p_to, sw.p_support)  # (dataclasses.replace)
         for i, sw in enumerate(tl2.swings)
@@ -1314,52 +1304,27 @@ def _replan_walk_fast(
         t_ss=tl.t_ss,
         t_ds=tl.t_ds,
     )
-    summary = {
-        "replan": {
-            "t_s": float(plan.t[k]),
-            "k0": k,
-            "samples": n_out,
-            "horizon_swings": horizon,
-            "dcm_error_m": dxi0.tolist(),
-            "zmp_offset_p0_m": p0.tolist(),
-            "dcm_error_left_m": (dxi0 - (dc[0] + dv[0] / omega)).tolist(),
-            "dcm_gain_per_s": kgain,
-            "footholds_moved": moved,
-            "swings_resolved": sorted(solved_any),
-            "rounds": rounds,
-        },
-        "mz_ratio_max": float(ratio),
-        "case": plan.case,
-        "model": pl.model,
+    record = {
+        "t_s": float(plan.t[k]),
+        "k0": k,
+        "samples": n_out,
+        "horizon_swings": horizon,
+        "dcm_error_m": dxi0.tolist(),
+        "zmp_offset_p0_m": p0.tolist(),
+        "dcm_error_left_m": (dxi0 - (dc[0] + dv[0] / omega)).tolist(),
+        "dcm_gain_per_s": kgain,
+        "footholds_moved": moved,
+        "swings_resolved": sorted(solved_any),
+        "rounds": rounds,
     }
-    frag = GaitPlan(
-        t=plan.t[k:k1],
-        com=com,
-        com_vel=com_vel,
-        com_acc=com_acc3,
-        zmp_ref=zmp_ref,
-        zmp_pend_ref=zmp_pend_ref,
-        zmp_pend=zmp_pend_new,
-        zmp_model=zmp_model,
-        ankle_left=pos[0],
-        ankle_right=pos[1],
-        ankle_acc_left=acc[0],
-        ankle_acc_right=acc[1],
-        pelvis=pelvis,
-        support=support,
-        mz_required=mz_required,
-        mz_pend=mz_pend_all,
-        t_fcri=tf,
-        q=q,
-        joint_names=plan.joint_names,
-        case=plan.case,
-        config=cfg,
-        timeline=tl_out,
-        limits=plan.limits,
-        summary=summary,
-        zmp_three_mass=zmp_3m,
-        mz_three_mass=mz_3m,
-    )
+    arrays = dict(
+        com=com, com_vel=com_vel, com_acc=com_acc3, zmp_ref=zmp_ref,
+        zmp_pend_ref=zmp_pend_ref, zmp_pend=zmp_pend_new, zmp_model=zmp_model,
+        ankle_left=pos[0], ankle_right=pos[1], ankle_acc_left=acc[0], ankle_acc_right=acc[1],
+        pelvis=pelvis, support=support, mz_required=mz_required, mz_pend=mz_pend_all,
+        t_fcri=tf, q=q, zmp_three_mass=zmp_3m, mz_three_mass=mz_3m,
+    )  # fmt: skip
+    frag = _part(plan, k, k1, tl_out, record, float(ratio), arrays)
     return Replanned(frag, k, tl2 if walk else None)
 
 
