@@ -591,3 +591,128 @@ def test_turning_a_described_robot_is_refused_by_name():
     with pytest.raises(ConfigError, match="gait.turn_per_step") as ei:
         load_config(EXAMPLES / "g1.yaml", {"gait.turn_per_step": 0.2})
     assert "\n" not in str(ei.value)
+
+
+# ---------------------------------------------------------------------------------------------
+# the waist yaw joint of a described robot (robot.waist_yaw)
+
+ROMEO_WAIST = {"robot.waist_yaw": True, "gait.steps": 2}
+
+
+def test_romeo_s_waist_is_its_trunk_yaw_with_the_urdf_limits_and_upper_body():
+    """The waist found in Romeo's URDF is TrunkYaw, its limits the URDF's, its upper body
+    everything TrunkYaw moves (hand sum over the URDF's links), and its yaw inertia about the
+    axis the joint-space inertia matrix's diagonal entry of that joint (pinocchio's CRBA)."""
+    import pinocchio as pin
+
+    cfg = load_config(EXAMPLES / "romeo.yaml", ROMEO_WAIST)
+    w = robot_parameters(cfg.robot).waist
+    assert w.joint == "TrunkYaw" and cfg.robot.waist.joint == "TrunkYaw"
+    assert cfg.robot.waist.position_limit_rad == pytest.approx((-0.785398, 0.785398))
+    assert cfg.robot.waist.torque_limit_nm == pytest.approx(80.902)
+    assert cfg.robot.waist.velocity_limit_rad_s == pytest.approx(1.5)
+    root = ET.parse(resolve_path(ROMEO)).getroot()
+    children: dict[str, list[str]] = {}
+    child = {}
+    for j in root.findall("joint"):
+        children.setdefault(j.find("parent").get("link"), []).append(j.find("child").get("link"))
+        child[j.get("name")] = j.find("child").get("link")
+    mass = {
+        link.get("name"): float(link.find("inertial/mass").get("value"))
+        for link in root.findall("link")
+        if link.find("inertial/mass") is not None
+    }
+    todo, upper = [child["TrunkYaw"]], set()
+    while todo:
+        k = todo.pop()
+        upper.add(k)
+        todo += children.get(k, [])
+    assert w.upper_body_mass_kg == pytest.approx(sum(mass.get(k, 0.0) for k in upper), rel=1e-9)
+    p = robot_parameters(cfg.robot)
+    assert cfg.robot.waist.upper_body_fraction == pytest.approx(
+        w.upper_body_mass_kg / p.trunk_mass_kg
+    )
+    desc = load_description(ROMEO, {"left": "l_sole", "right": "r_sole"})
+    m = desc.model
+    M = pin.crba(m, m.createData(), np.asarray(p.q_walking))
+    v = m.joints[m.getJointId("TrunkYaw")].idx_v
+    assert w.upper_body_yaw_inertia_kgm2 == pytest.approx(M[v, v], rel=1e-9)
+    assert cfg.robot.waist.upper_body_inertia == w.upper_body_yaw_inertia_kgm2
+
+
+@pytest.mark.parametrize(
+    "sets, needle",
+    [
+        ({"robot.waist.joint": "NoJoint"}, "no such joint"),
+        ({"robot.waist.joint": "LHipYaw"}, "is a leg joint"),
+        ({"robot.waist.joint": "NeckYaw"}, "does not hang from the base"),
+        ({"robot.waist.joint": "LShoulderPitch"}, "does not hang from the base"),
+        ({"robot.waist.torque_limit_nm": 200.0}, "derived from robot.description"),
+        ({"robot.waist.position_limit_rad": [-1.0, 1.0]}, "derived from robot.description"),
+        ({"robot.posture.TrunkYaw": 0.1}, "is the waist yaw joint"),
+    ],
+)
+def test_a_waist_that_cannot_serve_is_refused_by_name(sets, needle):
+    from antislip import ConfigError
+
+    with pytest.raises(ConfigError, match=needle) as ei:
+        load_config(EXAMPLES / "romeo.yaml", {**ROMEO_WAIST, **sets})
+    assert "\n" not in str(ei.value)
+
+
+def test_a_robot_without_a_waist_yaw_joint_is_refused_by_name(tmp_path):
+    """Romeo with TrunkYaw welded has no yaw joint on its base: one line naming the key. The
+    G1's is found (waist_yaw_joint)."""
+    from antislip import ConfigError
+
+    text = resolve_path(ROMEO).read_text()
+    welded = tmp_path / "romeo_welded.urdf"
+    welded.write_text(text.replace('<joint name="TrunkYaw" type="revolute">',
+                                   '<joint name="TrunkYaw" type="fixed">'))  # fmt: skip
+    with pytest.raises(ConfigError, match="robot.waist_yaw.*no waist yaw joint") as ei:
+        load_config(EXAMPLES / "romeo.yaml", {**ROMEO_WAIST, "robot.description": str(welded)})
+    assert "\n" not in str(ei.value)
+    g1 = load_config(EXAMPLES / "g1.yaml", {"robot.waist_yaw": True})
+    assert g1.robot.waist.joint == "waist_yaw_joint"
+
+
+def test_a_written_out_romeo_config_with_the_waist_reads_back():
+    from antislip.config import config_to_dict
+
+    cfg = load_config(EXAMPLES / "romeo.yaml", ROMEO_WAIST)
+    flat = {}
+
+    def walk(d, prefix=""):
+        for k, v in d.items():
+            if isinstance(v, dict) and k != "posture":
+                walk(v, f"{prefix}{k}.")
+            else:
+                flat[f"{prefix}{k}"] = v
+
+    walk(config_to_dict(cfg)["robot"], "robot.")
+    again = load_config(EXAMPLES / "romeo.yaml", {**ROMEO_WAIST, **{
+        k: v for k, v in flat.items() if k.startswith("robot.waist.")}})  # fmt: skip
+    assert again.robot.waist == cfg.robot.waist
+
+
+def test_link_motions_with_the_waist_equal_pinocchio_forward_kinematics():
+    """With robot.waist_yaw the upper body turns by the plan's φ about TrunkYaw: the bodies of
+    the vectorised chains equal pinocchio's FK with that joint at φ (1e-12), and the upper
+    body's mass centre turns about the axis."""
+    from antislip import plan
+    from antislip.robot_model import _link_motions_pinocchio, link_motions
+
+    cfg = load_config(EXAMPLES / "romeo.yaml", {**ROMEO_WAIST, "planner.yaw_strategy": "both",
+                                                 "gait.cycle": 0.6})  # fmt: skip
+    p = plan(cfg)
+    assert np.max(np.abs(p.waist)) > 0.05
+    fast = link_motions(cfg.robot, p.pelvis, p.q, p.waist)
+    ref = _link_motions_pinocchio(cfg.robot, p.pelvis, p.q, p.waist)
+    assert [b.link.name for b in fast] == [b.link.name for b in ref]
+    assert "TrunkYaw" in [b.link.name for b in fast]
+    for a, b in zip(fast, ref, strict=True):
+        np.testing.assert_allclose(a.c, b.c, atol=1e-12)
+        np.testing.assert_allclose(a.R, b.R, atol=1e-12)
+    torso = next(b for b in fast if b.link.name == "TrunkYaw")
+    yaw = np.arctan2(torso.R[:, 1, 0], torso.R[:, 0, 0])
+    np.testing.assert_allclose(yaw, p.waist, atol=1e-12)

@@ -197,3 +197,83 @@ def test_the_readme_zmp_compensation_on_romeo():
     assert not m1["fell"] and m1["strides_completed"] == 2
     assert m1["total_foot_yaw_slip_deg"] == pytest.approx(1.62, abs=0.1)
     assert m2["fell"] and m2["total_foot_yaw_slip_deg"] > 20.0
+
+
+# ---------------------------------------------------------------------------------------------
+# a described robot's waist (robot.waist_yaw): Romeo's TrunkYaw played from the plan
+
+TRACK_TOL_RAD = 5e-3  # |φ − φ_ref| of Romeo's waist servo over a short open-loop walk
+
+
+def _romeo_waist(**over):
+    return _cfg("romeo", **{"robot.waist_yaw": True, "gait.steps": 2, "gait.cycle": 1.0,
+                            "planner.yaw_strategy": "both", **over})  # fmt: skip
+
+
+def test_romeo_s_trunk_yaw_is_the_simulated_waist():
+    """The URDF's TrunkYaw becomes the hinge ``waist_yaw`` (about +z, its URDF range), with
+    its servo right after the twelve leg servos (force limit the URDF's effort) and encoder;
+    the IMU stays on the base link below it; the whole robot is still the URDF's."""
+    from antislip.sim.model import WAIST_JOINT, has_waist
+
+    cfg = _romeo_waist()
+    m = _model(cfg)
+    assert has_waist(m)
+    j = m.joint(WAIST_JOINT)
+    assert m.body(m.jnt_bodyid[j.id]).name == "torso"
+    np.testing.assert_array_equal(m.jnt_axis[j.id], [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(m.jnt_range[j.id], cfg.robot.waist.position_limit_rad)
+    a = m.actuator(f"{WAIST_JOINT}_servo")
+    assert a.id == 12 and m.actuator_trnid[a.id, 0] == j.id
+    assert m.actuator_forcerange[a.id, 1] == pytest.approx(cfg.robot.waist.torque_limit_nm)
+    assert m.sensor(f"{WAIST_JOINT}_q") is not None
+    assert m.site_bodyid[m.site("imu").id] == m.body("trunk").id
+    pads = sum(m.body_mass[b] for b in range(m.nbody) if "pad" in m.body(b).name)
+    assert float(np.sum(m.body_mass)) - pads == pytest.approx(
+        robot_parameters(cfg.robot).total_mass_kg, rel=1e-9
+    )
+    assert "TrunkYaw" not in [m.joint(i).name for i in range(m.njnt)]
+
+
+def test_the_planned_upper_body_s_yaw_moment_is_mujoco_s():
+    """The multibody model's floor moment with the waist turning (planner side, pinocchio's
+    bodies) equals MuJoCo's inverse dynamics of the same motion (the URDF compiled by MuJoCo):
+    the yaw moment about the pelvis's vertical in RMS within 2 % of its largest value (the
+    two difference schemes disagree for a sample where the bang-coast-bang's s̈ jumps), six
+    times closer than the model that leaves the waist at 0, and the ZMP within the bound of
+    the robot without the waist but at those few samples."""
+    cfg = _romeo_waist(**{"gait.steps": 1})
+    p = plan(cfg)
+    assert np.max(np.abs(p.waist)) > 0.1
+    wb = whole_body(cfg, p.pelvis, p.q, p.dt, None, p.waist)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        inv = inverse_dynamics(p, include_pads=False)
+    P = p.pelvis.copy()
+    P[:, 2] = 0.0
+    ours, theirs = wb.moment_about(P)[:, 2], inv.moment_about(P)[:, 2]
+    still = whole_body(cfg, p.pelvis, p.q, p.dt).moment_about(P)[:, 2]
+
+    def rms(x):
+        return float(np.sqrt(np.mean(x[2:-2] ** 2)))  # the differences' end samples left out
+
+    assert rms(ours - theirs) <= 0.02 * np.max(np.abs(theirs))
+    assert rms(still - theirs) >= 6.0 * rms(ours - theirs)
+    err = np.linalg.norm(wb.zmp - inv.zmp, axis=1)  # spikes of ≤ 1 cm at the s̈ jumps only
+    assert np.percentile(err, 99.5) <= ZMP_TOL_M and rms(err) <= 0.25 * ZMP_TOL_M
+
+
+def test_romeo_s_waist_follows_the_plan_open_loop():
+    """An open-loop walk plays the planned waist: TrunkYaw follows φ_ref within 5 mrad, and the
+    yaw metrics are the pelvis's (the base link's IMU), which metrics.json says."""
+    from antislip.sim import simulate
+
+    cfg = _romeo_waist(**{"sim.control": "open_loop"})
+    p = plan(cfg)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = simulate(p).metrics
+    assert m["yaw_metrics_body"] == "pelvis"
+    assert m["waist_max_abs_angle_rad"] == pytest.approx(np.max(np.abs(p.waist)), abs=0.01)
+    assert m["waist_max_tracking_error_rad"] < TRACK_TOL_RAD
+    assert "waist_yaw" in m["torque_saturation_frac"]

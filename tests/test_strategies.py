@@ -1,5 +1,9 @@
-"""antislip.strategies: the three yaw strategies on the Table 1 robot with a waist."""
+"""antislip.strategies: the three yaw strategies on the robots with a waist (the Table 1
+robot's split trunk, Romeo's TrunkYaw)."""
 
+from pathlib import Path
+
+import numpy as np
 import pytest
 
 from antislip import ConfigError, load_config
@@ -28,10 +32,11 @@ def test_both_beats_either_alone_at_the_default_gait(planned):
 
 def test_the_upper_body_cancels_a_fifth_of_a_stride(planned):
     """Its ±0.5 rad range absorbs I_u |Δφ| = 0.29 of a full stride's K₀ = 1.51 N·m s², and
-    4 km/h would need 2.8 times the upper body's yaw inertia."""
+    4 km/h would need 2.9 times the upper body's yaw inertia (its speed and torque, not only
+    its range, bind there: :func:`antislip.yaw.waist_cap`)."""
     b = planned[1]["bound"]
     assert b["share_of_K_cancelled"] == pytest.approx(0.193, abs=0.002)
-    assert b["upper_body_yaw_inertia_for_4kmh_factor"] == pytest.approx(2.78, abs=0.05)
+    assert b["upper_body_yaw_inertia_for_4kmh_factor"] == pytest.approx(2.87, abs=0.05)
     assert b["peak_moment_cancelled_nm"] < b["peak_swing_leg_moment_nm"] / 3
 
 
@@ -39,12 +44,57 @@ def test_inertia_for_a_speed_it_already_has():
     assert inertia_for_speed(CFG, 2.0) == pytest.approx(0.8 * CFG.robot.segments.trunk_inertia[2])
 
 
-def test_a_described_robot_is_refused():
-    from pathlib import Path
+EXAMPLES = Path(__file__).parents[1] / "examples"
 
-    g1 = load_config(Path(__file__).parents[1] / "examples" / "g1.yaml")
-    with pytest.raises(ConfigError, match="robot.waist_yaw|robot.description"):
-        compare_strategies(g1, simulate_walks=False)
+
+@pytest.fixture(scope="module")
+def romeo():
+    return compare_strategies(load_config(EXAMPLES / "romeo.yaml"), simulate_walks=False)
+
+
+def test_romeo_s_trunk_yaw_buys_a_fifth_more_speed(romeo):
+    """Romeo's own waist (TrunkYaw, its URDF limits), three-mass planning: both is 22 % faster
+    than swing shaping; counter-rotation alone gains nothing there (the quartic swing's
+    ankle pitch binds at Romeo's -0.52 rad, not its yaw); every planned waist track keeps
+    the joint's range, speed and torque (less the margin) at every sample."""
+    from antislip.yaw import WAIST_LIMIT_MARGIN
+
+    rows, extra = romeo
+    v = {r["strategy"]: r for r in rows}
+    assert v["both"]["speed_vs_swing_shaping"] == pytest.approx(0.220, abs=0.005)
+    assert v["counter_rotation"]["speed_kmh"] == pytest.approx(v["swing_shaping"]["speed_kmh"])
+    w = extra["plans"]["both"].config.robot.waist
+    for st in ("counter_rotation", "both"):
+        p = extra["plans"][st]
+        lo, hi = w.position_limit_rad
+        assert np.all((p.waist >= lo) & (p.waist <= hi))
+        keep = 1 - WAIST_LIMIT_MARGIN
+        assert v[st]["waist_max_abs_rate_rad_s"] <= keep * w.velocity_limit_rad_s
+        assert v[st]["waist_max_abs_torque_nm"] <= keep * w.torque_limit_nm
+
+
+@pytest.mark.slow
+def test_the_readme_romeo_strategies_planned_with_the_multibody_model():
+    """Headline (README, docs/results/strategies_romeo): with the multibody model Romeo's
+    counter-rotation is 9.8 % and both 11.3 % faster than swing shaping (0.758 km/h)."""
+    c = load_config(EXAMPLES / "romeo.yaml", {"planner.model": "multibody"})
+    rows, _ = compare_strategies(c, simulate_walks=False)
+    v = {r["strategy"]: r for r in rows}
+    assert v["swing_shaping"]["speed_kmh"] == pytest.approx(0.758, abs=0.002)
+    assert v["counter_rotation"]["speed_vs_swing_shaping"] == pytest.approx(0.098, abs=0.003)
+    assert v["both"]["speed_vs_swing_shaping"] == pytest.approx(0.113, abs=0.003)
+
+
+def test_a_described_robot_without_a_waist_is_refused_by_name(tmp_path):
+    from antislip.robot_model import resolve_path
+
+    urdf = tmp_path / "romeo_welded.urdf"
+    text = resolve_path(load_config(EXAMPLES / "romeo.yaml").robot.description).read_text()
+    urdf.write_text(text.replace('<joint name="TrunkYaw" type="revolute">',
+                                 '<joint name="TrunkYaw" type="fixed">'))  # fmt: skip
+    cfg = load_config(EXAMPLES / "romeo.yaml", {"robot.description": str(urdf)})
+    with pytest.raises(ConfigError, match="robot.waist_yaw"):
+        compare_strategies(cfg, simulate_walks=False)
 
 
 @pytest.mark.slow

@@ -336,11 +336,24 @@ def test_property_the_waist_stays_within_its_limits(S, rds, hi, strategy):
 
 
 def test_the_waists_limits_are_named():
+    from antislip.yaw import WAIST_LIMIT_MARGIN, check_waist
+
     cfg = CFG.with_overrides({**WAIST, "planner.yaw_strategy": "both",
                               "robot.waist.velocity_limit_rad_s": 1.0})  # fmt: skip
+    p = plan(cfg.with_overrides({"gait.cycle": 0.6}), 1)
+    t = p.t
     with pytest.raises(InfeasibleGait, match="waist yaw robot.waist.velocity_limit_rad_s"):
-        plan(cfg.with_overrides({"gait.cycle": 0.52}), 1)
-    slow = plan(cfg, 1)  # gait.cycle: min lengthens the cycle until the waist keeps up
+        check_waist(cfg, t, 2.0 * p.waist, 2.0 * p.waist_acc)  # twice as fast: named
+    with pytest.raises(InfeasibleGait, match="waist yaw robot.waist.torque_limit_nm"):
+        check_waist(cfg.with_overrides({"robot.waist.velocity_limit_rad_s": 6.0}), t,
+                    p.waist, 1e3 * p.waist_acc)  # fmt: skip
+    with pytest.raises(InfeasibleGait, match="waist yaw robot.waist.position_limit_rad"):
+        check_waist(cfg, t, 0.55 * t / t[-1], 0 * t)  # a slow drift past the range
+    # the schedule keeps the slow waist's speed (waist_cap) and so cancels less
+    assert p.summary["waist_max_abs_rate_rad_s"] <= (1.0 - WAIST_LIMIT_MARGIN) + 1e-9
+    fast = plan(cfg.with_overrides({"gait.cycle": 0.6, "robot.waist.velocity_limit_rad_s": 6.0}))
+    assert np.max(np.abs(p.waist)) < 0.7 * np.max(np.abs(fast.waist))
+    slow = plan(cfg, 1)  # gait.cycle: min
     assert slow.summary["waist_max_abs_rate_rad_s"] <= 1.0
     with pytest.raises(ConfigError, match="robot.waist_yaw"):
         CFG.with_overrides({**WAIST, "planner.yaw_strategy": "both", **ARC})

@@ -424,7 +424,12 @@ def cmd_strategies(args: argparse.Namespace) -> int:
     cfg = _load(args)
     _at_least_one(args, "strides")
     cfg = cfg.with_overrides({"gait.steps": args.strides})
-    rows, extra = compare_strategies(cfg, simulate_walks=not args.no_sim, out_dir=args.out)
+    cycles = _floats("--cycles", args.cycles) if args.cycles else None
+    if cycles is not None and not all(0.0 < c <= 10.0 for c in cycles):
+        raise ConfigError("--cycles", args.cycles, "each step cycle must be in (0, 10] s")
+    rows, extra = compare_strategies(
+        cfg, simulate_walks=not args.no_sim, out_dir=args.out, cycles=cycles
+    )
     if not args.quiet:
         print(strategies_markdown(rows, extra["bound"]), end="")
     print(f"wrote {Path(args.out)}/strategies.md, strategies.json and yaw_moment_strategies.png")
@@ -718,6 +723,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--strides", type=int, default=20, help="strides per walk (default 20)")
     p.add_argument("--no-sim", action="store_true", help="plan only (no MuJoCo walks)")
+    p.add_argument(
+        "--cycles",
+        default=None,
+        metavar="C1,C2,...",
+        help="also plan and simulate every strategy at these step cycles, s",
+    )
     p.add_argument("--quiet", action="store_true", help="print only where the files went")
     p.set_defaults(func=cmd_strategies)
 

@@ -253,25 +253,36 @@ class FeetConfig:
 
 @dataclass(frozen=True)
 class WaistConfig:
-    """The waist yaw joint of ``robot.waist_yaw`` (the Table 1 robot, beyond the paper): the
-    trunk splits into a pelvis and an upper body that turns about the pelvis's vertical axis.
-    The upper body keeps ``upper_body_fraction`` of the trunk's mass and inertia, at the trunk's
-    mass centre (``robot.segments.trunk_com``: 14 mm behind the axis by default, which the
-    multibody model and the simulator keep and the three-mass planning leaves out); the pelvis
-    the rest.
+    """The waist yaw joint of ``robot.waist_yaw`` (beyond the paper): the trunk splits into a
+    pelvis and an upper body that turns about the pelvis's vertical axis.
+
+    The Table 1 robot: the upper body keeps ``upper_body_fraction`` of the trunk's mass and
+    inertia, at the trunk's mass centre (``robot.segments.trunk_com``: 14 mm behind the axis
+    by default, which the multibody model and the simulator keep and the three-mass planning
+    leaves out); the pelvis the rest. A described robot (``robot.description``): the
+    description's own waist joint (``joint``; None: the yaw joint on the base that carries
+    the most mass, :class:`antislip.robot_model.WaistParameters`), and everything below is
+    derived from it (its URDF limits, the mass it moves, its yaw inertia about the axis).
 
     Attributes:
+        joint: the description's waist joint (described robots only; None: found).
         position_limit_rad: the joint's range, rad.
         torque_limit_nm: its servo's torque, N*m. velocity_limit_rad_s: its speed, rad/s.
         upper_body_fraction: share of the trunk in the upper body.
+        upper_body_inertia: the upper body's yaw inertia about the waist axis, kg m² (None:
+            ``upper_body_fraction`` of the trunk's z moment; derived for a described robot).
     """
 
+    joint: str | None = _rule("name", default=None)
     position_limit_rad: tuple[float, float] = _rule(
         "range", default=(-0.5, 0.5), hi=6.3, unit='rad'
     )
     torque_limit_nm: float = _rule("positive", default=100.0, lo=0.1, hi=10000.0, unit='N*m')
     velocity_limit_rad_s: float = _rule("positive", default=6.0, lo=0.1, hi=100.0, unit='rad/s')
     upper_body_fraction: float = _rule("fraction_open", default=0.8, lo=0.05, hi=0.95)
+    upper_body_inertia: float | None = _rule(
+        "positive", default=None, lo=1e-4, hi=1000.0, unit='kg m^2'
+    )
 
 
 @dataclass(frozen=True)
@@ -1110,11 +1121,16 @@ def _check_consistency(cfg: Config) -> None:
             p.yaw_strategy,
             "needs an upper body that can turn: set robot.waist_yaw: true",
         )
-    if r.waist_yaw and r.description is not None:
+    if r.waist.upper_body_inertia is not None and r.description is None:
         raise ConfigError(
-            "robot.waist_yaw",
-            True,
-            "splits the Table 1 robot's trunk; a described robot's torso is not planned yet",
+            "robot.waist.upper_body_inertia",
+            r.waist.upper_body_inertia,
+            "is derived for a described robot; the Table 1 robot's is upper_body_fraction of "
+            "robot.segments.trunk_inertia",
+        )
+    if r.waist.joint is not None and r.description is None:
+        raise ConfigError(
+            "robot.waist.joint", r.waist.joint, "names a joint of robot.description (set one)"
         )
     if r.waist_yaw and ga.turn_per_step != 0:
         raise ConfigError(
@@ -1235,6 +1251,12 @@ def _dotted(data: Any, prefix: str = "") -> dict[str, Any]:
 
 #: What a robot description determines (the three-mass model and the leg geometry).
 DERIVED_FROM_DESCRIPTION = ("robot.mass.", "robot.com_height", "robot.geometry.")
+#: ... and with ``robot.waist_yaw`` the waist's limits and upper body (not ``robot.waist.joint``).
+DERIVED_WAIST = tuple(
+    f"robot.waist.{k}"
+    for k in ("position_limit_rad", "torque_limit_nm", "velocity_limit_rad_s",
+              "upper_body_fraction", "upper_body_inertia")
+)  # fmt: skip
 
 
 def _from_description(cfg: Config, user_keys) -> Config:
@@ -1258,19 +1280,51 @@ def _from_description(cfg: Config, user_keys) -> Config:
         hip_height=p.hip_height_m,
     )
     sole = r.sole if r.sole.polygon is not None else replace(r.sole, polygon=p.sole_polygon_m)
+    waist, prefixes = r.waist, DERIVED_FROM_DESCRIPTION
+    if r.waist_yaw:
+        w = p.waist
+        if w is None:
+            raise ConfigError(
+                "robot.waist_yaw",
+                True,
+                "robot.description has no waist yaw joint (a revolute joint on the base about "
+                "the vertical); set robot.waist.joint or robot.waist_yaw: false",
+            )
+        if w.joint in dict(r.posture):
+            raise ConfigError(
+                f"robot.posture.{w.joint}",
+                dict(r.posture)[w.joint],
+                "is the waist yaw joint, which robot.waist_yaw plans (leave it out)",
+            )
+        waist = WaistConfig(
+            joint=w.joint,
+            position_limit_rad=w.position_limit_rad,
+            torque_limit_nm=w.torque_limit_nm,
+            velocity_limit_rad_s=w.velocity_limit_rad_s,
+            upper_body_fraction=w.upper_body_mass_kg / p.trunk_mass_kg,
+            upper_body_inertia=w.upper_body_yaw_inertia_kgm2,
+        )
+        prefixes = prefixes + DERIVED_WAIST
     out = replace(
         cfg,
-        robot=replace(r, mass=mass, geometry=geometry, com_height=p.com_height_m, sole=sole),
+        robot=replace(
+            r, mass=mass, geometry=geometry, com_height=p.com_height_m, sole=sole, waist=waist
+        ),
     )
     derived = _dotted(config_to_dict(out))
     for key, value in dict(user_keys).items():  # a written-out config reads back unchanged
-        if key.startswith(DERIVED_FROM_DESCRIPTION) and not (
-            _is_number(value) and math.isclose(value, derived.get(key, math.nan), rel_tol=1e-12)
-        ):
+        if key.startswith(prefixes) and not _same_value(value, derived.get(key, math.nan)):
             raise ConfigError(
                 key, value, "is derived from robot.description (`antislip robot` prints it)"
             )
     return out
+
+
+def _same_value(a: Any, b: Any) -> bool:
+    """A number, or a list of numbers, equal to the derived one to 1e-12."""
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_same_value(x, y) for x, y in zip(a, b))
+    return _is_number(a) and _is_number(b) and math.isclose(a, b, rel_tol=1e-12)
 
 
 def _finish(cfg: Config, user_keys: dict[str, Any] | None = None) -> Config:

@@ -17,7 +17,10 @@ own minimum is ``min_slip_free_cycle(cfg, swing_x="quartic")``, what ``antislip 
 two. The search plans the bound's cycle, then walks one sample at a time (down while feasible,
 up while not) for :data:`SCAN` samples; beyond that it grows by 10 % and bisects (feasibility is
 monotone in the cycle there). A limit that a longer cycle does not cure (a joint range, a leg
-out of reach, a numerical failure) is raised at once, not searched past.
+out of reach, a numerical failure) is raised at once, not searched past; but a leg out of
+reach or a joint out of range is searched past like the yaw limit (a shorter cycle sways the
+pendulum further), up to :data:`POSE_SEARCH` times the bound's single support; then the first
+one met (at the shortest cycle tried) is raised.
 """
 
 from __future__ import annotations
@@ -27,13 +30,16 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from .config import STRATEGY_SWING, Config
-from .errors import InfeasibleGait
+from .errors import InfeasibleGait, UnreachablePose
 from .limits import gait_limits
 
 __all__ = ["MinCycle", "min_slip_free_cycle", "SCAN"]
 
 #: Samples of single support scanned one by one around the bound before grow-and-bisect.
 SCAN = 12
+
+#: A pose out of reach or range is walked past up to this many times the bound's single support.
+POSE_SEARCH = 4
 
 #: Longest single support the search tries, s.
 T_SWING_MAX = 10.0
@@ -86,6 +92,11 @@ def _curable(exc: InfeasibleGait) -> bool:
     )
 
 
+def _pose(exc: InfeasibleGait) -> bool:
+    """A joint out of its range: a shorter cycle's larger sway, which the scan walks past."""
+    return exc.limit.startswith("joint range")
+
+
 def min_slip_free_cycle(
     cfg: Config, swing_x: Literal["friction", "quartic"] | None = None
 ) -> MinCycle:
@@ -111,6 +122,7 @@ def min_slip_free_cycle(
     n_min = max(10, math.ceil(cfg.gait.landing_time * 2 / dt) + 1)  # the config's own rules
     n0 = max(n_min, math.ceil(lim.t_swing_bound_s / dt - 1e-9))
     tried: dict[int, Any] = {}
+    unreachable: dict[int, Exception] = {}  # a pose out of reach or range, by n
 
     def attempt(n: int):
         if n not in tried:
@@ -121,7 +133,16 @@ def min_slip_free_cycle(
                 tried[n] = p if ok else None
             except InfeasibleGait as exc:
                 if not _curable(exc):
-                    raise
+                    if not _pose(exc):
+                        raise
+                    if n > POSE_SEARCH * n0:  # the pose of the bound's cycle, the first met
+                        raise unreachable.get(min(unreachable, default=n), exc) from None
+                    unreachable[n] = exc
+                tried[n] = None
+            except UnreachablePose as exc:  # a faster cycle sways further: walk up past it
+                if n > POSE_SEARCH * n0:
+                    raise unreachable.get(min(unreachable, default=n), exc) from None
+                unreachable[n] = exc
                 tried[n] = None
         return tried[n]
 

@@ -23,6 +23,7 @@ and its lift phase (as long as the landing phase) adds to the single support.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -127,12 +128,13 @@ def gait_limits(cfg: Config) -> GaitLimits:
     if gait.turn_per_step != 0.0 or turned:  # the swing of the largest |K| (antislip.yaw)
         dy, travel = _turning_lever(cfg)
     tf0 = float(t_fcri(cfg.ground.mu_design, r.m_pend, m_leg, m_leg, 0.0, rbar, g))
-    acc = tf0 / (m_leg * abs(dy))
-    t_flat = min_swing_time_constant(travel, acc)
+    cancelled = dy == 0.0  # the upper body takes all of the swing's K: no yaw bound
+    acc = math.inf if cancelled else tf0 / (m_leg * abs(dy))
+    t_flat = 0.0 if cancelled else min_swing_time_constant(travel, acc)
 
     t_land = landing_samples(gait.landing_time, cfg.planner.dt) * cfg.planner.dt
     clearance = gait.landing_clearance if t_land > 0 else 0.0
-    if gait.step_height > 0:
+    if gait.step_height > 0 and not cancelled:
 
         def bounds(T: float, n: int):
             _, _, zdd = lift_z(gait.step_height, n, T / n, clearance)

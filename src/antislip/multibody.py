@@ -99,7 +99,7 @@ def link_motion(
     if cfg.robot.description is not None:
         from .robot_model import link_motions
 
-        return link_motions(cfg.robot, pelvis, q)
+        return link_motions(cfg.robot, pelvis, q, waist)
     return _table1_link_motion(cfg, pelvis, q, trunk_yaw, waist)
 
 

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 import os
 import re
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import cache
 from importlib import metadata
 from pathlib import Path
@@ -58,6 +58,7 @@ __all__ = [
     "leg_ik_of",
     "RobotDescription",
     "RobotParameters",
+    "WaistParameters",
     "load_description",
     "derive",
     "robot_parameters",
@@ -67,6 +68,10 @@ __all__ = [
 
 #: Points of the foot's collision geometry this close to its lowest point form the sole, m.
 SOLE_TOLERANCE_M = 0.002
+#: A waist yaw joint's axis is this close to vertical in the walking posture (1 − |a·e_z|).
+WAIST_AXIS_TOL = 1e-6
+#: A yaw joint found on the base is a waist when it carries this share of the trunk (not a neck).
+WAIST_MIN_SHARE = 0.25
 
 SIDES = ("left", "right")
 _FOOT_NAME = re.compile(r"(sole|foot|ankle)", re.I)
@@ -285,13 +290,38 @@ def _cached_model(path: str):
 
 
 @dataclass(frozen=True)
+class WaistParameters:
+    """The description's waist yaw joint and the upper body it turns (``robot.waist_yaw``).
+
+    The waist is a revolute joint hanging from the base, not in a leg, whose axis is vertical
+    in the walking posture (within ``WAIST_AXIS_TOL``): ``robot.waist.joint`` names it, else
+    the one that carries the most mass (at least ``WAIST_MIN_SHARE`` of the trunk's). The
+    upper body is every body it moves (torso, arms, head), at ``robot.posture``: its mass,
+    its mass centre (world frame of the walking posture, m) and its yaw inertia about the
+    joint's axis, kg m² (the bodies' own inertias plus their masses' distances from the axis:
+    I_axis = Σ e·(I_i + m_i [r_i]ₓᵀ[r_i]ₓ)e, r_i from the axis). The joint's limits are the
+    URDF's, its angle φ about +z (the limits mirrored where its axis points down).
+    """
+
+    joint: str
+    position_limit_rad: tuple[float, float]
+    torque_limit_nm: float
+    velocity_limit_rad_s: float
+    upper_body_mass_kg: float
+    upper_body_com_m: tuple[float, float, float]
+    upper_body_yaw_inertia_kgm2: float
+    axis_offset_m: float  # the upper body's mass centre from the joint's axis, horizontal
+
+
+@dataclass(frozen=True)
 class RobotParameters:
     """What the planner needs of a robot, derived from its description (see the module doc).
 
     Masses in kg; lengths in m; ``*_com_m`` are (x, y, z) in the walking posture's world frame;
     per-leg values are the mean of both legs. ``leg_joints`` and the limits are per side, hip
     first; ``joint_axes`` names each leg joint's axis in the neutral pose (``yaw``, ``roll``,
-    ``pitch``).
+    ``pitch``). ``waist``: the waist yaw joint (:class:`WaistParameters`), or None when the
+    description has none.
     """
 
     source: str
@@ -319,6 +349,7 @@ class RobotParameters:
     position_limit_rad: dict[str, tuple[tuple[float, float], ...]]
     stance_reach_fraction: float
     base_from_pendulum_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    waist: WaistParameters | None = None
     q_walking: tuple[float, ...] = field(default=(), repr=False)
 
     def as_dict(self) -> dict[str, Any]:
@@ -403,13 +434,89 @@ def _convex_hull_ccw(xy: np.ndarray) -> np.ndarray:
     return xy[hull.vertices]  # scipy gives 2-D hulls counter-clockwise
 
 
+def _find_waist(
+    model, data, legs: set[int], name: str | None, trunk_mass: float
+) -> WaistParameters | None:
+    """The waist yaw joint of :class:`WaistParameters` (``data`` at the walking posture): the
+    named one, or among the candidates the one that carries the most mass, if that is at least
+    :data:`WAIST_MIN_SHARE` of the trunk's; None if none.
+
+    Raises:
+        ConfigError: ``name`` is not a yaw joint hanging from the base (``robot.waist.joint``).
+    """
+    import pinocchio as pin
+
+    def why_not(j: int) -> str | None:
+        jm = model.joints[j]
+        if j in legs:
+            return "is a leg joint"
+        if model.parents[j] != 1:
+            return f"does not hang from the base (its parent is {model.names[model.parents[j]]})"
+        if jm.nq != 1 or not jm.shortname().startswith(("JointModelR", "JointModelRevolute")):
+            return "is not a revolute joint"
+        a = data.oMi[j].rotation @ _joint_axis(jm)
+        if 1.0 - abs(float(a[2])) / float(np.linalg.norm(a)) > WAIST_AXIS_TOL:
+            return f"turns about {np.round(a, 4).tolist()} in the walking posture, not z"
+        return None
+
+    if name is not None:
+        if not model.existJointName(name):
+            raise ConfigError("robot.waist.joint", name, "no such joint in the description")
+        reason = why_not(model.getJointId(name))
+        if reason is not None:
+            raise ConfigError("robot.waist.joint", name, f"{reason}; a waist yaw joint must be"
+                              " a revolute joint on the base about the vertical")  # fmt: skip
+        found = [model.getJointId(name)]
+    else:
+        found = [j for j in range(2, model.njoints) if why_not(j) is None]
+    if not found:
+        return None
+
+    def mass(j: int) -> float:
+        return float(sum(model.inertias[b].mass for b in _subtree_bodies(model, j)))
+
+    j = max(found, key=mass)
+    if name is None and mass(j) < WAIST_MIN_SHARE * trunk_mass:  # a neck, not a waist
+        return None
+    jm = model.joints[j]
+    total = pin.Inertia.Zero()
+    for b in _subtree_bodies(model, j):
+        total += data.oMi[b].act(model.inertias[b])  # world frame, about the world origin
+    m_u = float(total.mass)
+    if not m_u > 0.0:
+        return None
+    c = np.asarray(total.lever, dtype=float)
+    axis = data.oMi[j].rotation @ _joint_axis(jm)
+    axis = axis / np.linalg.norm(axis)
+    r = c - np.asarray(data.oMi[j].translation)
+    r_perp = r - (r @ axis) * axis
+    i_axis = float(axis @ np.asarray(total.inertia) @ axis + m_u * (r_perp @ r_perp))
+    sign = 1.0 if axis[2] > 0 else -1.0  # the joint's angle turns the upper body about +z
+    lo = float(model.lowerPositionLimit[jm.idx_q])
+    hi = float(model.upperPositionLimit[jm.idx_q])
+    if sign < 0:
+        lo, hi = -hi, -lo
+    return WaistParameters(
+        joint=str(model.names[j]),
+        position_limit_rad=(lo, hi),
+        torque_limit_nm=float(model.effortLimit[jm.idx_v]),
+        velocity_limit_rad_s=float(model.velocityLimit[jm.idx_v]),
+        upper_body_mass_kg=m_u,
+        upper_body_com_m=(float(c[0]), float(c[1]), float(c[2])),
+        upper_body_yaw_inertia_kgm2=i_axis,
+        axis_offset_m=float(np.linalg.norm(r_perp)),
+    )
+
+
 def derive(
     desc: RobotDescription,
     *,
     stance_reach_fraction: float = 0.84,
     sole_polygon: tuple[tuple[float, float], ...] | None = None,
+    waist_joint: str | None = None,
 ) -> RobotParameters:
-    """The robot's planning parameters (module docstring), from its description."""
+    """The robot's planning parameters (module docstring), from its description;
+    ``waist_joint`` names the waist yaw joint (:class:`WaistParameters`; None: found)."""
     import pinocchio as pin
 
     model = desc.model
@@ -510,6 +617,10 @@ def derive(
     def rel(c: np.ndarray) -> tuple[float, float, float]:
         return tuple(float(x) for x in (np.asarray(c) - origin))
 
+    waist = _find_waist(model, data, legs_all["left"] | legs_all["right"], waist_joint, m_trunk)
+    if waist is not None:
+        waist = replace(waist, upper_body_com_m=rel(np.asarray(waist.upper_body_com_m)))
+
     def limits(attr: str, s: str) -> tuple[float, ...]:
         arr = getattr(model, attr)
         return tuple(float(arr[model.joints[j].idx_v]) for j in jids[s])
@@ -549,6 +660,7 @@ def derive(
         },
         stance_reach_fraction=stance_reach_fraction,
         base_from_pendulum_m=tuple(float(x) for x in np.asarray(q[:3]) - c_pend),
+        waist=waist,
         q_walking=tuple(float(x) for x in q),
     )
 
@@ -611,13 +723,14 @@ def robot_parameters(robot) -> RobotParameters:
         robot.posture,
         robot.stance_reach_fraction,
         robot.sole.polygon,
+        robot.waist.joint,
     )
 
 
 @cache
-def _parameters(description, left, right, posture, fraction, polygon) -> RobotParameters:
+def _parameters(description, left, right, posture, fraction, polygon, waist) -> RobotParameters:
     desc = load_description(description, {"left": left, "right": right}, dict(posture))
-    return derive(desc, stance_reach_fraction=fraction, sole_polygon=polygon)
+    return derive(desc, stance_reach_fraction=fraction, sole_polygon=polygon, waist_joint=waist)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -965,7 +1078,8 @@ class LegIK:
     """Inverse kinematics of a described robot's legs along a trajectory, all samples at once.
 
     The model is reduced to the floating base and the twelve leg joints (the others locked at
-    ``robot.posture``); pinocchio gives each leg's fixed joint placements and axes, from which
+    ``robot.posture``; with ``robot.waist_yaw`` the waist joint stays, for
+    :func:`link_motions`); pinocchio gives each leg's fixed joint placements and axes, from which
     numpy writes the leg's FK as a product of placements and joint rotations over all samples
     (:class:`_LegChain`). Per leg, ``method[side]`` is
 
@@ -1007,13 +1121,18 @@ class LegIK:
         full = desc.model
         q_walk = np.asarray(self.params.q_walking)
         leg_names = set(desc.legs["left"] + desc.legs["right"])
+        waist = self.params.waist.joint if robot.waist_yaw and self.params.waist else None
         lock = [
             j
             for j in range(2, full.njoints)
-            if full.names[j] not in leg_names and full.joints[j].nq > 0
+            if full.names[j] not in leg_names and full.names[j] != waist and full.joints[j].nq > 0
         ]
         self.model = pin.buildReducedModel(full, lock, q_walk)
         m = self.model
+        #: the waist yaw joint kept free (``robot.waist_yaw``) in the reduced model, or None
+        self.waist = m.getJointId(waist) if waist is not None else None
+        #: +1 where the waist joint's axis is +z in the walking posture, −1 where it is −z
+        self.waist_sign = 1.0
         self.data = m.createData()
         self.q_walk = np.concatenate(
             [q_walk[:7]]
@@ -1039,6 +1158,9 @@ class LegIK:
             s: "analytic" if self.legs[s].closed is not None else "numerical" for s in SIDES
         }
         self.why = {s: self.legs[s].why for s in SIDES}
+        if self.waist is not None:
+            a = self.data.oMi[self.waist].rotation @ _joint_axis(m.joints[self.waist])
+            self.waist_sign = 1.0 if a[2] > 0 else -1.0
 
     def solve(self, t_s: np.ndarray, base: np.ndarray, ankles: dict[str, np.ndarray]):
         """(N, 12) leg joint angles, left leg then right, hip first, rad.
@@ -1177,12 +1299,16 @@ def leg_ik_of(robot) -> LegIK:
     return LegIK(robot)
 
 
-def link_motions(robot, base: np.ndarray, q: np.ndarray) -> list:
+def link_motions(
+    robot, base: np.ndarray, q: np.ndarray, waist: np.ndarray | None = None
+) -> list:
     """Every body of a described robot along a planned motion, for
     :func:`antislip.multibody.whole_body`: mass centre (N, 3) and orientation (N, 3, 3) per
     body of the model reduced to the base and the legs (the locked joints' bodies, arms and
     head included, merged into their parents at ``robot.posture``: exact, since they do not
-    move). ``base``: (N, 3) base positions; ``q``: (N, 12) leg joints, left then right.
+    move). ``base``: (N, 3) base positions; ``q``: (N, 12) leg joints, left then right;
+    ``waist``: (N,) the waist yaw joint's angle (``robot.waist_yaw``; 0 if None), rad, which
+    turns the upper body (the waist's body, with everything above it merged in).
 
     The base keeps the walking posture's orientation; each leg's bodies come from its
     :class:`_LegChain` (pinocchio's fixed placements and the joint rotations, all samples at
@@ -1197,6 +1323,14 @@ def link_motions(robot, base: np.ndarray, q: np.ndarray) -> list:
     n = len(base)
     R_base = ik.legs["left"].R_wH @ m.jointPlacements[ik.joints["left"][0]].rotation.T
     frames = {1: (base.T, np.broadcast_to(R_base[:, :, None], (3, 3, n)))}
+    if ik.waist is not None:  # on the base: its placement, turned about its axis by φ
+        jw = ik.waist
+        pl = m.jointPlacements[jw]
+        phi = np.zeros(n) if waist is None else np.asarray(waist, dtype=float)
+        axis = _joint_axis(m.joints[jw])
+        sign = 1.0 if (R_base @ pl.rotation @ axis)[2] > 0 else -1.0  # φ is about +z
+        R0 = np.broadcast_to((R_base @ pl.rotation)[:, :, None], (3, 3, n))
+        frames[jw] = (base.T + (R_base @ pl.translation)[:, None], _turn(R0, axis, sign * phi))
     for col, s in enumerate(SIDES):
         leg = ik.legs[s]
         t0 = base.T + leg.t_BH[:, None]
@@ -1204,7 +1338,7 @@ def link_motions(robot, base: np.ndarray, q: np.ndarray) -> list:
             frames[j] = (t0 + leg.R_wH @ p, np.tensordot(leg.R_wH, R, axes=(1, 0)))
     bodies = [j for j in range(1, m.njoints) if m.inertias[j].mass > 0]
     if not set(bodies) <= set(frames):
-        return _link_motions_pinocchio(robot, base, q)
+        return _link_motions_pinocchio(robot, base, q, waist)
     out = []
     for j in bodies:
         inertia = m.inertias[j]
@@ -1217,7 +1351,9 @@ def link_motions(robot, base: np.ndarray, q: np.ndarray) -> list:
     return out
 
 
-def _link_motions_pinocchio(robot, base: np.ndarray, q: np.ndarray) -> list:
+def _link_motions_pinocchio(
+    robot, base: np.ndarray, q: np.ndarray, waist: np.ndarray | None = None
+) -> list:
     """:func:`link_motions` by pinocchio's forward kinematics, sample by sample (the reference
     the vectorised one is tested against, and its fallback for a tree it does not cover)."""
     import pinocchio as pin
@@ -1233,9 +1369,12 @@ def _link_motions_pinocchio(robot, base: np.ndarray, q: np.ndarray) -> list:
     qq = ik.q_walk.copy()
     cols = ik.idx_q["left"] + ik.idx_q["right"]
     levers = [np.asarray(m.inertias[j].lever) for j in bodies]
+    jw = None if ik.waist is None else m.joints[ik.waist].idx_q
     for k in range(n):
         qq[:3] = base[k]
         qq[cols] = q[k]
+        if jw is not None:
+            qq[jw] = 0.0 if waist is None else ik.waist_sign * waist[k]
         pin.forwardKinematics(m, d, qq)
         for i, j in enumerate(bodies):
             M = d.oMi[j]

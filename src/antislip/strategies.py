@@ -1,29 +1,35 @@
 """The three yaw strategies compared (``antislip strategies``): swing shaping (the paper),
 counter-rotation of the upper body (the classical answer) and both (beyond the paper).
 
-For the Table 1 robot with a waist (``robot.waist_yaw``), each strategy's minimum slip-free
-cycle of the configured gait (:func:`antislip.cycle.min_slip_free_cycle`: the friction swing
-for ``swing_shaping`` and ``both``, the quartic's own minimum for ``counter_rotation``), the
-waist's peak angle, speed and torque there, and a stabilized simulation of it
-(``total_foot_yaw_slip_deg``; yaw metrics are the pelvis's). Then the physical bound: per swing
-the upper body can absorb at most I_u |Δφ| of the swing's moment factor K (its range), and
-:func:`inertia_for_speed` finds the upper-body yaw inertia the strategy ``both`` would need
-for a target speed.
+For a robot with a waist (``robot.waist_yaw``: the Table 1 robot's split trunk, or a
+described robot's own waist joint, :class:`antislip.robot_model.WaistParameters`), each
+strategy's minimum slip-free cycle of the configured gait
+(:func:`antislip.cycle.min_slip_free_cycle`: the friction swing for ``swing_shaping`` and
+``both``, the quartic's own minimum for ``counter_rotation``), the waist's peak angle, speed
+and torque there, and a stabilized simulation of it (``total_foot_yaw_slip_deg``; yaw metrics
+are the pelvis's); with ``--cycles`` every strategy also at given cycles (:func:`scan_cycles`:
+the fastest slip-free walk where the minimum cycle's does not walk). Then the physical bound:
+per swing the upper body can absorb at most I_u |Δφ| of the swing's moment factor K (its
+range, speed and torque: :func:`antislip.yaw.waist_cap`), and :func:`inertia_for_speed`
+finds the upper-body yaw inertia the strategy ``both`` would need for a target speed.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .config import Config
-from .errors import AntislipError, ConfigError
+from .errors import AntislipError
 
 __all__ = [
+    "SLIP_FREE_DEG",
     "STRATEGIES",
+    "scan_cycles",
     "compare_strategies",
     "inertia_for_speed",
     "plot_strategies",
@@ -39,18 +45,80 @@ def _with_strategy(cfg: Config, strategy: str) -> Config:
     )
 
 
-def compare_strategies(
-    cfg: Config, *, simulate_walks: bool = True, out_dir: str | Path | None = None
-) -> tuple[list[dict[str, Any]], dict[str, Any]]:
-    """Rows per strategy (cycle, speed, the planned peak |M_z|/T_fcri, the waist's peaks, the
-    simulated slip) and the plans; with ``out_dir`` also ``strategies.json``/``.md`` and the
-    figure ``yaw_moment_strategies.png`` (written once everything is in)."""
+#: A walk is slip-free when it completes with at most this total foot slip, deg (the issue's).
+SLIP_FREE_DEG = 0.2
+
+_SIM_KEYS = (
+    "completed",
+    "fell",
+    "unstable",
+    "strides_completed",
+    "strides_planned",
+    "total_foot_yaw_slip_deg",
+    "max_stance_foot_yaw_slip_deg",
+    "torque_saturation_max_frac",
+    "yaw_metrics_body",
+    "waist_max_abs_angle_rad",
+    "waist_max_tracking_error_rad",
+)
+
+
+def _simulated(p) -> dict[str, Any]:
+    """The simulated walk's metrics of a row (stabilized or as configured)."""
+    from .sim import simulate
+
+    m = simulate(p).metrics
+    row = {k: m.get(k) for k in _SIM_KEYS}
+    row["max_abs_torque_nm"] = m.get("max_abs_torque_nm")
+    row["max_abs_velocity_rad_s"] = m.get("max_abs_velocity_rad_s")
+    row["waist_torque_saturation_frac"] = (m.get("torque_saturation_frac") or {}).get("waist_yaw")
+    row["slip_free"] = bool(m.get("completed")) and (
+        m.get("total_foot_yaw_slip_deg") or 0.0
+    ) <= SLIP_FREE_DEG
+    return row
+
+
+def scan_cycles(cfg: Config, cycles: list[float]) -> list[dict[str, Any]]:
+    """Each strategy at each of ``cycles`` (s), planned and simulated: the plan's speed and
+    peak |M_z|/T_fcri or the limit it breaks (one line), and the walk's metrics; the fastest
+    slip-free cycle of a strategy is its shortest row with ``slip_free``."""
     from .planner import plan
 
-    if cfg.robot.description is not None:
-        raise ConfigError(
-            "robot.description", cfg.robot.description, "the strategies study needs Table 1"
-        )
+    out = []
+    for st in STRATEGIES:
+        for cyc in cycles:
+            c = _with_strategy(cfg, st).with_overrides({"gait.cycle": float(cyc)})
+            row: dict[str, Any] = {"strategy": st, "cycle_s": float(cyc)}
+            try:
+                p = plan(c)
+            except AntislipError as exc:
+                row["plan_error"] = str(exc)
+                out.append(row)
+                continue
+            row.update(
+                speed_kmh=p.summary["speed_kmh"],
+                plan_mz_ratio_max=p.summary["mz_ratio_max"],
+                waist_max_abs_rad=p.summary.get("waist_max_abs_rad", 0.0),
+            )
+            row.update(_simulated(p))
+            out.append(row)
+    return out
+
+
+def compare_strategies(
+    cfg: Config,
+    *,
+    simulate_walks: bool = True,
+    out_dir: str | Path | None = None,
+    cycles: list[float] | None = None,
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Rows per strategy (cycle, speed, the planned peak |M_z|/T_fcri, the waist's peaks, the
+    simulated slip) and the plans; with ``cycles`` also every strategy planned and simulated
+    at each of those cycles (:func:`scan_cycles`); with ``out_dir`` also
+    ``strategies.json``/``.md`` and the figure ``yaw_moment_strategies.png`` (written once
+    everything is in)."""
+    from .planner import plan
+
     rows, plans = [], {}
     for st in STRATEGIES:
         c = _with_strategy(cfg, st)
@@ -69,37 +137,13 @@ def compare_strategies(
             "waist_max_abs_torque_nm": s.get("waist_max_abs_torque_nm", 0.0),
         }
         if simulate_walks:
-            from .sim import simulate
-
-            m = simulate(p).metrics
-            row.update(
-                {
-                    k: m.get(k)
-                    for k in (
-                        "completed",
-                        "fell",
-                        "unstable",
-                        "strides_completed",
-                        "strides_planned",
-                        "total_foot_yaw_slip_deg",
-                        "max_stance_foot_yaw_slip_deg",
-                        "torque_saturation_max_frac",
-                        "yaw_metrics_body",
-                        "waist_max_abs_angle_rad",
-                        "waist_max_tracking_error_rad",
-                    )
-                }
-            )
-            row["max_abs_torque_nm"] = m.get("max_abs_torque_nm")
-            row["max_abs_velocity_rad_s"] = m.get("max_abs_velocity_rad_s")
-            row["waist_torque_saturation_frac"] = (m.get("torque_saturation_frac") or {}).get(
-                "waist_yaw"
-            )
+            row.update(_simulated(p))
         rows.append(row)
     base = rows[0]["speed_kmh"]
     for r in rows:
         r["speed_vs_swing_shaping"] = r["speed_kmh"] / base - 1.0
     bound = _bound(cfg, plans)
+    scan = scan_cycles(cfg, list(cycles)) if cycles else []
     if out_dir is not None:
         from .io import atomic_write, write_json
         from .provenance import provenance
@@ -107,11 +151,12 @@ def compare_strategies(
         out = Path(out_dir)
         plot_strategies(plans, out / "yaw_moment_strategies.png")
         write_json(
-            out / "strategies.json", {"provenance": provenance(cfg), "rows": rows, "bound": bound}
+            out / "strategies.json",
+            {"provenance": provenance(cfg), "rows": rows, "bound": bound, "scan": scan},
         )
-        text = strategies_markdown(rows, bound)
+        text = strategies_markdown(rows, bound, scan)
         atomic_write(out / "strategies.md", lambda p_: p_.write_text(text))
-    return rows, {"plans": plans, "bound": bound}
+    return rows, {"plans": plans, "bound": bound, "scan": scan}
 
 
 def _bound(cfg: Config, plans: dict[str, Any]) -> dict[str, Any]:
@@ -155,16 +200,23 @@ def inertia_for_speed(cfg: Config, speed_kmh: float, *, tol: float = 0.01) -> fl
     (the default gait's swing, that fast, leaves the legs' reach at about 4×)."""
     from .errors import InfeasibleGait
     from .planner import plan
+    from .yaw import upper_body_inertia
 
     base = _with_strategy(cfg, "both")
     ix, iy, iz = base.robot.segments.trunk_inertia
     f = base.robot.waist.upper_body_fraction
+    if base.robot.description is not None:  # the description's upper body, its I_u scaled
+        f, iz = 1.0, upper_body_inertia(base.robot)
 
     def speed(scale: float) -> float:
         z = iz * scale
-        c = base.with_overrides(
-            {"robot.segments.trunk_inertia": [max(ix, z / 2), max(iy, z / 2), z]}
-        )
+        if base.robot.description is not None:
+            w = replace(base.robot.waist, upper_body_inertia=z)
+            c = replace(base, robot=replace(base.robot, waist=w))
+        else:
+            c = base.with_overrides(
+                {"robot.segments.trunk_inertia": [max(ix, z / 2), max(iy, z / 2), z]}
+            )
         return plan(c, 1).summary["speed_kmh"]
 
     lo, hi = 1.0, 3.0
@@ -210,8 +262,17 @@ def plot_strategies(plans: dict[str, Any], path: str | Path) -> Path:
     return out
 
 
-def strategies_markdown(rows: list[dict[str, Any]], bound: dict[str, Any]) -> str:
-    """The comparison table, then the upper body's bound."""
+def _walk(r: dict[str, Any]) -> str:
+    if r["completed"]:
+        return "completed"
+    what = "fell" if r["fell"] else ("unstable" if r.get("unstable") else "ended early")
+    return f"{what} ({r['strides_completed']}/{r['strides_planned']})"
+
+
+def strategies_markdown(
+    rows: list[dict[str, Any]], bound: dict[str, Any], scan: list[dict[str, Any]] | None = None
+) -> str:
+    """The comparison table, then the upper body's bound, then the cycle scan (if any)."""
     lines = [
         "| strategy | swing | cycle s | speed km/h | vs swing shaping | "
         "planned max \\|M_z\\|/T_fcri | waist max rad | rad/s | N·m | foot slip ° | "
@@ -225,12 +286,7 @@ def strategies_markdown(rows: list[dict[str, Any]], bound: dict[str, Any]) -> st
             slip = f"{r['total_foot_yaw_slip_deg']:.3f}"
             sat = f"{100 * (r['waist_torque_saturation_frac'] or 0.0):.1f}"
             track = f"{1000 * (r['waist_max_tracking_error_rad'] or 0.0):.1f}"
-            walk = (
-                "completed"
-                if r["completed"]
-                else ("fell" if r["fell"] else "ended early")
-                + f" ({r['strides_completed']}/{r['strides_planned']})"
-            )
+            walk = _walk(r)
         lines.append(
             f"| {r['strategy']} | {r['swing_x']} | {r['cycle_s']:.4f} | {r['speed_kmh']:.3f} | "
             f"{100 * r['speed_vs_swing_shaping']:+.1f} % | {r['plan_mz_ratio_max']:.3f} | "
@@ -240,4 +296,34 @@ def strategies_markdown(rows: list[dict[str, Any]], bound: dict[str, Any]) -> st
     lines.append("")
     for k, v in bound.items():
         lines.append(f"- {k}: {v:.4g}" if isinstance(v, float) else f"- {k}: {v}")
+    if scan:
+        lines += [
+            "",
+            f"Each strategy at given cycles (slip-free: completed, total slip <= "
+            f"{SLIP_FREE_DEG}°):",
+            "",
+            "| strategy | cycle s | speed km/h | planned max \\|M_z\\|/T_fcri | waist max rad | "
+            "foot slip ° | walk | slip-free |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in scan:
+            if "plan_error" in r:
+                lines.append(f"| {r['strategy']} | {r['cycle_s']:.3f} | refused: "
+                             f"{r['plan_error']} | | | | | |")  # fmt: skip
+                continue
+            lines.append(
+                f"| {r['strategy']} | {r['cycle_s']:.3f} | {r['speed_kmh']:.3f} | "
+                f"{r['plan_mz_ratio_max']:.3f} | {r['waist_max_abs_rad']:.3f} | "
+                f"{r['total_foot_yaw_slip_deg']:.3f} | {_walk(r)} | "
+                f"{'yes' if r['slip_free'] else 'no'} |"
+            )
+        lines.append("")
+        for st in STRATEGIES:
+            ok = [r for r in scan if r["strategy"] == st and r.get("slip_free")]
+            best = min(ok, key=lambda r: r["cycle_s"]) if ok else None
+            lines.append(
+                f"- fastest slip-free {st}: "
+                + (f"{best['speed_kmh']:.3f} km/h (cycle {best['cycle_s']:.3f} s)" if best
+                   else "none of the cycles scanned")
+            )  # fmt: skip
     return "\n".join(lines) + "\n"

@@ -28,12 +28,14 @@ the thigh's and shank's offsets from the leg's axis are neglected.
 Counter-rotation (``robot.waist_yaw``, ``planner.yaw_strategy: counter_rotation | both``):
 the upper body turns about the waist's vertical axis by the same path parameter, from φ_a to
 φ_b over each swing (held in double support), so it adds I_u Δφ to K, I_u the upper body's yaw
-inertia (``robot.waist.upper_body_fraction`` of the trunk's). Each swing turns it against the
-leg, Δφ = −sign(K₀) min(room, |K₀| / I_u), K₀ the swing's own factor: to the joint's far limit
-(less :data:`WAIST_MARGIN_RAD`), or as far as cancels K₀ exactly; the last swing brings it back
-to 0. With a monotone s(t) φ stays between φ_a and φ_b, so within the joint's range at every
-sample; its speed Δφ ṡ and torque I_u Δφ s̈ are checked against the joint's limits
-(:func:`check_waist`). The ±0.5 rad range bounds what it can cancel: over a swing the moment's
+inertia about the waist axis (the Table 1 robot: ``robot.waist.upper_body_fraction`` of the
+trunk's; a described robot: its own bodies', ``robot.waist.upper_body_inertia``). Each swing
+turns it against the leg, Δφ = −sign(K₀) min(room, |K₀| / I_u, cap), K₀ the swing's own
+factor: to the joint's far limit (less :data:`WAIST_MARGIN_RAD`), as far as cancels K₀
+exactly, or as far as the joint's speed and torque allow (:func:`waist_cap`); the last swing
+brings it back to 0. With a monotone s(t) φ stays between φ_a and φ_b, so within the joint's
+range at every sample; its speed Δφ ṡ and torque I_u Δφ s̈ are checked against the joint's
+limits (:func:`check_waist`). The ±0.5 rad range bounds what it can cancel: over a swing the moment's
 double integral ∫∫ M_z dt² = K, and the upper body absorbs at most I_u |Δφ| of it.
 
 Clearance (``gait.foot_clearance``): at every sample of a swing the swing sole's outline, turned
@@ -49,11 +51,13 @@ from .errors import InfeasibleGait
 from .footsteps import Swing, Timeline
 
 __all__ = [
+    "WAIST_LIMIT_MARGIN",
     "WAIST_MARGIN_RAD",
     "check_waist",
     "lever",
     "moment_factor",
     "upper_body_inertia",
+    "waist_cap",
     "waist_schedule",
     "waist_track",
     "sole_gap",
@@ -76,6 +80,8 @@ def yaw_inertias(robot) -> tuple[float, float]:
 
 #: The waist stops this short of its range's ends, rad.
 WAIST_MARGIN_RAD = 0.02
+#: The waist's planned peak speed and torque stay this share below its limits.
+WAIST_LIMIT_MARGIN = 0.02
 
 
 def moment_factor(
@@ -105,13 +111,51 @@ def lever(
 
 
 def upper_body_inertia(robot) -> float:
-    """I_u, kg m²: the upper body's share of the trunk's yaw moment (``robot.waist``)."""
+    """I_u, kg m²: the upper body's yaw inertia about the waist axis (``robot.waist``): a
+    described robot's, derived from its bodies; the Table 1 robot's share of the trunk's."""
+    if robot.waist.upper_body_inertia is not None:
+        return float(robot.waist.upper_body_inertia)
     return float(robot.waist.upper_body_fraction * robot.segments.trunk_inertia[2])
+
+
+def waist_cap(cfg, tl: Timeline, sw: Swing, k0: float) -> float:
+    """The largest |Δφ| of one swing that the waist's speed and torque allow, rad, each less
+    :data:`WAIST_LIMIT_MARGIN`. The swing moves along s(t) over its forward motion's T
+    (``gait.landing_time`` before and after excluded), and both swings reach their peak ṡ at
+    most 2/T (a bang-coast-bang's coast speed lies in [1/T, 2/T]; the quartic's is 2/T), so
+    |φ̇| = |Δφ| ṡ ≤ v_max when |Δφ| ≤ v_max T / 2. The torque I_u |Δφ| s̈: the quartic's peak
+    s̈ is 6/T², so |Δφ| ≤ τ_max T² / (6 I_u); the friction swing's bang phases have
+    s̈ = (T_fcri ± M_z^pend)/|K| ≤ 2 T_fcri,max / (|K₀| − I_u|Δφ|) (|M_z^pend| < T_fcri, or
+    Eq. 24 has no bounds), so I_u |Δφ| ≤ τ_max |K₀| / (τ_max + 2 T_fcri,max)."""
+    from .friction import t_fcri
+    from .limits import sole_mean_radius
+    from .swing import landing_samples, lift_samples, swing_z
+
+    r, ga, w = cfg.robot, cfg.gait, cfg.robot.waist
+    n_land = landing_samples(ga.landing_time, tl.dt)
+    n_lift = lift_samples(ga.landing_time, tl.dt, tl.turns)
+    T = (sw.n - n_land - n_lift) * tl.dt
+    v_max = (1.0 - WAIST_LIMIT_MARGIN) * w.velocity_limit_rad_s
+    tau_max = (1.0 - WAIST_LIMIT_MARGIN) * w.torque_limit_nm
+    i_u = upper_body_inertia(r)
+    if ga.swing_x == "quartic":
+        torque = tau_max * T**2 / (6.0 * i_u)
+    else:
+        _, _, zdd = swing_z(ga.step_height, sw.n, tl.dt, n_land=n_land,
+                            clearance_m=ga.landing_clearance, n_lift=n_lift)  # fmt: skip
+        g = cfg.planner.gravity
+        rbar = sole_mean_radius(r.sole)
+        tf_max = float(np.max(t_fcri(cfg.ground.mu_design, r.m_pend, r.m_leg, r.m_leg, zdd,
+                                     rbar, g)))  # fmt: skip
+        torque = tau_max * abs(k0) / (tau_max + 2.0 * tf_max) / i_u
+    return float(min(v_max * T / 2.0, torque))
 
 
 def waist_schedule(cfg, tl: Timeline) -> list[tuple[float, float]] | None:
     """Per swing the waist angle (φ_a, φ_b) at lift-off and touch-down, rad (module
-    docstring); ``None`` unless ``planner.yaw_strategy`` turns the upper body."""
+    docstring): |Δφ| the least of the range's room, |K₀| / I_u (all of the swing's factor)
+    and :func:`waist_cap` (its speed and torque); ``None`` unless ``planner.yaw_strategy``
+    turns the upper body."""
     r = cfg.robot
     if not r.waist_yaw or cfg.planner.yaw_strategy == "swing_shaping":
         return None
@@ -122,11 +166,12 @@ def waist_schedule(cfg, tl: Timeline) -> list[tuple[float, float]] | None:
     phi, out = 0.0, []
     for i, sw in enumerate(tl.swings):
         k0 = moment_factor(sw, r.m_leg, i_trunk, i_leg)
+        cap = waist_cap(cfg, tl, sw, k0)
         if i == len(tl.swings) - 1:
             end = 0.0  # back to the middle (the turn against the last swing's leg)
         else:
             room = (hi - phi) if k0 < 0 else (phi - lo)
-            end = phi - np.sign(k0) * min(room, abs(k0) / i_u)
+            end = phi - np.sign(k0) * min(room, abs(k0) / i_u, cap)
         out.append((phi, float(end)))
         phi = float(end)
     return out

@@ -20,9 +20,12 @@ both against each other). What the URDF becomes:
   ``IMU_HEIGHT`` above the base frame's origin, in the base link.
 - **Servos:** every hinge has the servo of :mod:`antislip.sim.model` (gains ``sim.kp``,
   ``sim.kv``, force limit the URDF's ``effort``); the twelve leg joints come first, in the
-  plan's order, then the others, which hold ``robot.posture`` (0 where not given) through the
-  keyframe ``posture`` (:func:`antislip.sim.model.posture_qpos`). Joint ranges are the URDF's;
-  armature and damping are ``sim.armature`` and ``sim.joint_damping`` on every hinge.
+  plan's order; with ``robot.waist_yaw`` the description's waist joint (``robot.waist.joint``)
+  next, renamed ``waist_yaw`` (its axis flipped to +z where the URDF's points down) and played
+  from ``plan.waist`` as the Table 1 robot's; then the others, which hold ``robot.posture``
+  (0 where not given) through the keyframe ``posture``
+  (:func:`antislip.sim.model.posture_qpos`). Joint ranges are the URDF's; armature and
+  damping are ``sim.armature`` and ``sim.joint_damping`` on every hinge.
 
 Frames: world x forward, y left, z up. SI units (MuJoCo reads URDF angles in radians).
 """
@@ -42,6 +45,7 @@ from ..errors import ConfigError
 from . import contact
 from .model import (
     SIDES,
+    WAIST_JOINT,
     add_foot_sensors,
     add_joint_sensors,
     add_servo,
@@ -228,12 +232,21 @@ def build_described_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSp
         g.group = 1
         g.density = 0.0
 
-    # servos: the legs in the plan's order, then every other hinge holding the posture
+    # servos: the legs in the plan's order, the waist, then every other hinge holding the posture
     tau_leg, _ = leg_limits(cfg)
     add_joint_sensors(spec, legs)
     for name, t in zip(legs, tau_leg, strict=True):
         add_servo(spec, name, sim.kp, sim.kv, t)
-    others = [j.name for j in hinges if j.name not in set(legs)]
+    if r.waist_yaw:  # the planner's waist (robot.waist.joint), renamed, about +z
+        j = spec.joint(r.waist.joint)
+        j.name = WAIST_JOINT
+        if ik.waist_sign < 0:
+            j.axis = [-float(v) for v in j.axis]
+        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        j.range = [float(v) for v in r.waist.position_limit_rad]
+        add_joint_sensors(spec, (WAIST_JOINT,))
+        add_servo(spec, WAIST_JOINT, sim.kp, sim.kv, r.waist.torque_limit_nm)
+    others = [j.name for j in hinges if j.name not in set(legs) | {WAIST_JOINT}]
     hold = {}
     for name in others:
         jid = pm.getJointId(name) if pm.existJointName(name) else None
