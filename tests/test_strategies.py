@@ -77,12 +77,37 @@ def test_romeo_s_trunk_yaw_buys_a_fifth_more_speed(romeo):
 def test_the_readme_romeo_strategies_planned_with_the_multibody_model():
     """Headline (README, docs/results/strategies_romeo): with the multibody model Romeo's
     counter-rotation is 9.8 % and both 11.3 % faster than swing shaping (0.758 km/h)."""
-    c = load_config(EXAMPLES / "romeo.yaml", {"planner.model": "multibody"})
+    c = load_config(EXAMPLES / "romeo.yaml", {"planner.model": "multibody", "gait.steps": 20})
     rows, _ = compare_strategies(c, simulate_walks=False)
     v = {r["strategy"]: r for r in rows}
     assert v["swing_shaping"]["speed_kmh"] == pytest.approx(0.758, abs=0.002)
     assert v["counter_rotation"]["speed_vs_swing_shaping"] == pytest.approx(0.098, abs=0.003)
     assert v["both"]["speed_vs_swing_shaping"] == pytest.approx(0.113, abs=0.003)
+
+
+@pytest.mark.slow
+def test_the_readme_romeo_walks_are_not_slip_free():
+    """Headline (README, docs/results/strategies_romeo): at each strategy's minimum cycle
+    (multibody), 20 strides stabilized, no Romeo walk stays within 0.2°; swing shaping and
+    both fall."""
+    c = load_config(EXAMPLES / "romeo.yaml", {"planner.model": "multibody", "gait.steps": 20})
+    rows, _ = compare_strategies(c)
+    v = {r["strategy"]: r for r in rows}
+    assert all(not r["slip_free"] and r["total_foot_yaw_slip_deg"] > 1.0 for r in rows)
+    assert v["swing_shaping"]["fell"] and v["both"]["fell"]
+
+
+def test_the_readme_g1_strategies():
+    """Headline (README, docs/results/strategies_g1, 20 strides): the G1's waist takes 80 % of
+    K₀; counter-rotation reaches 3.699 km/h and both 3.733 against swing shaping's 2.613
+    (+41.6 %, +42.9 %)."""
+    g1 = load_config(EXAMPLES / "g1.yaml", {"gait.steps": 20})
+    rows, extra = compare_strategies(g1, simulate_walks=False)
+    v = {r["strategy"]: r for r in rows}
+    assert v["swing_shaping"]["speed_kmh"] == pytest.approx(2.613, abs=0.002)
+    assert v["counter_rotation"]["speed_vs_swing_shaping"] == pytest.approx(0.416, abs=0.003)
+    assert v["both"]["speed_vs_swing_shaping"] == pytest.approx(0.429, abs=0.003)
+    assert extra["bound"]["share_of_K_cancelled"] == pytest.approx(0.80, abs=0.005)
 
 
 def test_a_described_robot_without_a_waist_is_refused_by_name(tmp_path):

@@ -120,6 +120,10 @@ antislip limits --json $T --set gait.step_length=0 > "$R/turning/limits_in_place
 # 20 strides; again with a 300 N*m waist servo), and each strategy's fastest gait, simulated
 antislip strategies --out "$R/strategies" --quiet
 antislip strategies --set robot.waist.torque_limit_nm=300 --out "$R/strategies_waist_300" --quiet
+# ... on URDF robots with their own waist joint: Romeo (multibody, with a cycle scan), the G1
+antislip strategies --config examples/romeo.yaml --set planner.model=multibody \
+  --cycles 0.6,0.7,0.8,0.9,1.0,1.2 --out "$R/strategies_romeo" --quiet
+antislip strategies --config examples/g1.yaml --no-sim --out "$R/strategies_g1" --quiet
 for st in swing_shaping counter_rotation both; do
   antislip fastest --set robot.waist_yaw=true --set planner.yaw_strategy=$st \
     --out "$R/strategies/fastest_$st" --quiet

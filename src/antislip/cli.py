@@ -184,6 +184,15 @@ def cmd_robot(args: argparse.Namespace) -> int:
     for what, unit in (("torque_limit_nm", "N*m"), ("velocity_limit_rad_s", "rad/s")):
         values = ", ".join(f"{x:g}" for x in d[what]["left"])
         rows.append((what.replace("_", " "), f"{values} {unit}"))
+    w = d.get("waist")
+    if w:  # a described robot's waist yaw joint (robot.waist_yaw)
+        lo, hi = w["position_limit_rad"]
+        rows.append((
+            "waist yaw joint (robot.waist_yaw)",
+            f"{w['joint']}: [{lo:g}, {hi:g}] rad, {w['torque_limit_nm']:g} N*m, "
+            f"{w['velocity_limit_rad_s']:g} rad/s; upper body {w['upper_body_mass_kg']:.3f} kg, "
+            f"I_u {w['upper_body_yaw_inertia_kgm2']:.4f} kg m^2",
+        ))  # fmt: skip
     width = max(len(k) for k, _ in rows)
     for k, v in rows:
         print(f"  {k:<{width}}  {v}")

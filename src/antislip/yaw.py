@@ -35,8 +35,8 @@ factor: to the joint's far limit (less :data:`WAIST_MARGIN_RAD`), as far as canc
 exactly, or as far as the joint's speed and torque allow (:func:`waist_cap`); the last swing
 brings it back to 0. With a monotone s(t) φ stays between φ_a and φ_b, so within the joint's
 range at every sample; its speed Δφ ṡ and torque I_u Δφ s̈ are checked against the joint's
-limits (:func:`check_waist`). The ±0.5 rad range bounds what it can cancel: over a swing the moment's
-double integral ∫∫ M_z dt² = K, and the upper body absorbs at most I_u |Δφ| of it.
+limits (:func:`check_waist`). The range bounds what it can cancel: over a swing the
+moment's double integral ∫∫ M_z dt² = K, and the upper body absorbs at most I_u |Δφ| of it.
 
 Clearance (``gait.foot_clearance``): at every sample of a swing the swing sole's outline, turned
 by its yaw, keeps that gap from the support sole's (:func:`sole_gap`, exact for convex outlines).
