@@ -110,3 +110,50 @@ def test_multibody_at_the_paper_cycle_is_infeasible_and_says_so():
     )
     with pytest.raises(InfeasibleGait, match="swing|T_fcri"):
         plan(cfg, case=1)
+
+
+COMPILED_TOL = 1e-12  # relative and absolute: the compiled model against the numpy one
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"robot.mass_distribution": "lumped"},
+        {"robot.mass_distribution": "distributed"},
+        {"robot.waist_yaw": True, "planner.yaw_strategy": "both"},
+        {"gait.turn_per_step": 0.3, "gait.step_length": 0.3, "gait.step_width": 0.25},
+    ],
+    ids=["lumped", "distributed", "waist", "turning"],
+)
+def test_compiled_whole_body_equals_the_numpy_model(overrides, monkeypatch):
+    """``multibody._COMPILED`` (the Table 1 robot in one compiled pass) against the numpy
+    functions it replaced: every output, per link too, on a straight walk, a turned trunk and
+    the waist's upper body."""
+    from antislip import multibody
+
+    p = plan(load_config(overrides={"gait.steps": 3, **overrides}))
+    yaw = None if p.yaw is None else p.yaw[:, 2]
+    args = (p.config, p.pelvis, p.q, p.dt, yaw, p.waist)
+    monkeypatch.setattr(multibody, "_COMPILED", False)
+    ref = whole_body(*args)
+    monkeypatch.setattr(multibody, "_COMPILED", True)
+    got = whole_body(*args)
+
+    def close(a, b):
+        np.testing.assert_allclose(a, b, rtol=COMPILED_TOL, atol=COMPILED_TOL)
+
+    for name in ("zmp", "force", "moment_origin"):
+        close(getattr(got, name), getattr(ref, name))
+    assert [m.link.name for m in got.links] == [m.link.name for m in ref.links]
+    for a, b in zip(got.links, ref.links):
+        close(a.c, b.c)
+        close(a.R, b.R)
+    assert list(got.link_force) == list(ref.link_force)
+    for k in ref.link_force:
+        close(got.link_force[k], ref.link_force[k])
+        close(got.link_moment_origin[k], ref.link_moment_origin[k])
+    P = np.array([0.1, -0.05, 0.0])
+    close(
+        got.moment_about(P, ["left_foot", "right_shank"]),
+        ref.moment_about(P, ["left_foot", "right_shank"]),
+    )

@@ -18,7 +18,8 @@ M_x = M_y = 0:
 
 F_i = m_i (c̈_i + g e_z). The yaw moment on the support foot is M_z about its ankle (Eq. 9's
 multibody counterpart: M_z of the static support foot is zero, the support shank's is kept).
-Pure numpy.
+The Table 1 robot's model is compiled (:mod:`antislip._multibody_kernels`, numba);
+``_COMPILED = False`` runs the numpy functions below, the reference it is tested against.
 """
 
 from __future__ import annotations
@@ -27,10 +28,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _multibody_kernels as _k
 from .config import Config
 from .kinematics import leg_fk, rot_z
 
 __all__ = ["Link", "LinkMotion", "robot_links", "link_motion", "WholeBody", "whole_body"]
+
+#: ``False`` computes the Table 1 robot's whole-body model with the numpy functions of this
+#: module (``_table1_link_motion``, ``_spin_rate``, ...): the reference the tests compare the
+#: compiled :func:`antislip._multibody_kernels.table1_dynamics` against. Not a setting.
+_COMPILED = True
 
 
 @dataclass(frozen=True)
@@ -221,6 +228,8 @@ def whole_body(
 ) -> WholeBody:
     """Multibody ZMP and floor wrench of a joint motion (see module docstring); ``trunk_yaw``
     (N,), rad, turns the trunk (a turning walk), ``waist`` (N,), rad, the upper body on it."""
+    if _COMPILED and cfg.robot.description is None:
+        return _table1_whole_body(cfg, pelvis, q, dt, trunk_yaw, waist)
     gvec = np.array([0.0, 0.0, cfg.planner.gravity])
     motions = link_motion(cfg, pelvis, q, trunk_yaw, waist)
     F = np.zeros_like(pelvis)
@@ -235,4 +244,58 @@ def whole_body(
     zmp = np.column_stack([-M0[:, 1] / F[:, 2], M0[:, 0] / F[:, 2]])
     return WholeBody(
         zmp=zmp, force=F, moment_origin=M0, links=motions, link_force=lf, link_moment_origin=lm
+    )
+
+
+def _table1_whole_body(
+    cfg: Config,
+    pelvis: np.ndarray,
+    q: np.ndarray,
+    dt: float,
+    trunk_yaw: np.ndarray | None,
+    waist: np.ndarray | None,
+) -> WholeBody:
+    """:func:`whole_body` of the Table 1 robot in one compiled pass
+    (:func:`antislip._multibody_kernels.table1_dynamics`): the same links, placement and
+    sums as ``_table1_link_motion`` and the loop of :func:`whole_body`."""
+    g = cfg.robot.geometry
+    links = list(robot_links(cfg).values())  # trunk, [upper_body], left leg, right leg
+    inertia = np.array([lk.inertia for lk in links], dtype=float)  # (L, 3): principal
+    pelvis = np.ascontiguousarray(pelvis, dtype=float)
+    n, nl = pelvis.shape[0], len(links)
+    upper = links[1].name == "upper_body"
+    c, R = np.empty((nl, n, 3)), np.empty((nl, n, 3, 3))
+    f, mo = np.empty((nl, n, 3)), np.empty((nl, n, 3))
+    F, M0 = np.zeros((n, 3)), np.zeros((n, 3))
+    _k.table1_dynamics(
+        pelvis,
+        np.ascontiguousarray(q, dtype=float),
+        np.zeros(n) if trunk_yaw is None else np.ascontiguousarray(trunk_yaw, dtype=float),
+        np.zeros(n) if waist is None else np.ascontiguousarray(waist, dtype=float),
+        trunk_yaw is not None,
+        upper,
+        np.array([1.0 * g.hip_width / 2, -1.0 * g.hip_width / 2]),
+        float(g.thigh_length),
+        float(g.shank_length),
+        np.array([lk.mass for lk in links], dtype=float),
+        np.array([lk.com for lk in links], dtype=float),
+        inertia,
+        float(dt),
+        float(cfg.planner.gravity),
+        c,
+        R,
+        f,
+        mo,
+        F,
+        M0,
+    )
+    zmp = np.column_stack([-M0[:, 1] / F[:, 2], M0[:, 0] / F[:, 2]])
+    motions = [LinkMotion(lk, c[i], R[i]) for i, lk in enumerate(links)]
+    return WholeBody(
+        zmp=zmp,
+        force=F,
+        moment_origin=M0,
+        links=motions,
+        link_force={lk.name: f[i] for i, lk in enumerate(links)},
+        link_moment_origin={lk.name: mo[i] for i, lk in enumerate(links)},
     )
