@@ -264,9 +264,17 @@ def _table1_whole_body(
     pelvis = np.ascontiguousarray(pelvis, dtype=float)
     n, nl = pelvis.shape[0], len(links)
     upper = links[1].name == "upper_body"
-    c, R = np.empty((nl, n, 3)), np.empty((nl, n, 3, 3))
-    f, mo = np.empty((nl, n, 3)), np.empty((nl, n, 3))
-    F, M0 = np.zeros((n, 3)), np.zeros((n, 3))
+    # one block for all the outputs: freed and allocated again round after round, it stays
+    # in the heap (separate arrays were handed back to the system and faulted in again)
+    size = nl * n
+    blk = np.empty(n * (18 * nl + 6))
+    c, R = blk[: 3 * size].reshape(nl, n, 3), blk[3 * size : 12 * size].reshape(nl, n, 3, 3)
+    f, mo = (
+        blk[12 * size : 15 * size].reshape(nl, n, 3),
+        blk[15 * size : 18 * size].reshape(nl, n, 3),
+    )
+    F, M0 = blk[18 * size : 18 * size + 3 * n].reshape(n, 3), blk[18 * size + 3 * n :].reshape(n, 3)
+    F[:], M0[:] = 0.0, 0.0
     _k.table1_dynamics(
         pelvis,
         np.ascontiguousarray(q, dtype=float),
