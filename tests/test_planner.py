@@ -447,3 +447,27 @@ def test_the_readme_coupled_minimum_cycle_of_the_uncompensated_walk():
     )
     found = min_slip_free_cycle(cfg, swing_x="friction")
     assert found.cycle_s == pytest.approx(0.79, abs=1e-9)  # moment-only: 0.5667 s
+
+
+COMPILED_TOL = 1e-12  # rad, m: a compiled path against the numpy one it replaced
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [{}, {"robot.mass_distribution": "distributed"}, {"robot.waist_yaw": True}],
+    ids=["lumped", "distributed", "waist"],
+)
+def test_compiled_leg_ik_equals_leg_ik(overrides, monkeypatch):
+    """``planner._COMPILED_IK`` (the straight walk's IK, its arithmetic compiled) against
+    :func:`antislip.kinematics.leg_ik` in chunks: the same pelvis and joint angles."""
+    import antislip.planner as planner
+
+    p = plan(load_config(overrides={"gait.steps": 3, **overrides}), case=1)
+    pos = np.stack([p.ankle_left, p.ankle_right])
+    monkeypatch.setattr(planner, "_COMPILED_IK", False)
+    ref = planner._hip_and_joints(p.config, p.timeline, p.com, pos)
+    monkeypatch.setattr(planner, "_COMPILED_IK", True)
+    got = planner._hip_and_joints(p.config, p.timeline, p.com, pos)
+    for a, b in zip(got, ref):
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=COMPILED_TOL)
+    np.testing.assert_allclose(p.q, got[1], rtol=0.0, atol=COMPILED_TOL)

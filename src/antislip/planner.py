@@ -25,6 +25,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from . import _replan_kernels as _rk
 from .config import STRATEGY_SWING, Config, check_walk_size, config_to_dict
 from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Timeline, build_timeline
@@ -746,6 +747,22 @@ def _hip_and_joints(
         q = ik.solve(tl.t, base, {"left": pos[0], "right": pos[1]})
         ik.check_ranges(tl.t, q)
         return base, q
+    if _COMPILED_IK and not getattr(tl, "turns", False):
+        return _flat_hip_and_joints(cfg, tl, com, pos)
+    return _plain_hip_and_joints(cfg, tl, com, pos)
+
+
+#: ``False`` solves the Table 1 robot's straight-walk leg IK with :func:`leg_ik` (numpy, in
+#: chunks) and checks the joint ranges after it: the reference the tests compare the compiled
+#: :func:`_flat_hip_and_joints` against. Not a setting.
+_COMPILED_IK = True
+
+
+def _plain_hip_and_joints(
+    cfg: Config, tl: Timeline, com: np.ndarray, pos: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_hip_and_joints` of the Table 1 robot by :func:`leg_ik` (numpy), straight or
+    turning; it raises the named errors of a pose out of reach or a joint out of range."""
     geo = cfg.robot.geometry
     pelvis = com - np.array([0.0, 0.0, cfg.robot.com_height - geo.hip_height])
     q = np.empty((tl.t.size, 12))
@@ -770,6 +787,42 @@ def _hip_and_joints(
                 leg=name,
             )
     _check_joint_ranges(cfg, tl.t, q)
+    return pelvis, q
+
+
+@functools.lru_cache(maxsize=16)
+def _joint_range(actuators) -> tuple[np.ndarray, np.ndarray]:
+    """The twelve joints' position limits (lower, upper), rad, of an actuators config."""
+    lo, hi = np.array(actuators.per_joint("position_limit_rad"), dtype=float).T.copy()
+    lo.flags.writeable = hi.flags.writeable = False
+    return lo, hi
+
+
+def _flat_hip_and_joints(
+    cfg: Config, tl, com: np.ndarray, pos: np.ndarray, buffers=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_hip_and_joints` of the Table 1 robot on a straight walk (upright trunk, flat
+    feet), its arithmetic compiled (``_replan_kernels.ik_pre``, ``ik_alpha``, ``ik_joints``)
+    and its transcendentals numpy's, so the angles of :func:`leg_ik`; its errors (a pose out
+    of reach, a joint out of range) by the plain call. ``buffers``: ten (2, N) arrays for the
+    temporaries (the replanner's reused ones), fresh if None."""
+    r = cfg.robot
+    geo = r.geometry
+    n = com.shape[0]
+    dz = r.com_height - geo.hip_height
+    rx, ry, rz, C, ck, hyp, knee, sk, a1, a2 = np.empty((10, 2, n)) if buffers is None else buffers
+    A, B = geo.thigh_length, geo.shank_length
+    pelvis = np.empty((n, 3))
+    if _rk.ik_pre(com, dz, geo.hip_width, A, B, pos, rx, ry, rz, C, ck, hyp, pelvis):
+        return _plain_hip_and_joints(cfg, tl, com, pos)
+    np.arccos(ck, out=knee)
+    _rk.ik_alpha(np.sin(knee, out=sk), C, A, C)  # (asin's argument in C's place)
+    np.arcsin(C, out=ck)
+    lo, hi = _joint_range(r.actuators)
+    q = np.empty((n, 12))
+    np.arctan2(rx, hyp, out=a1)
+    if _rk.ik_joints(knee, ck, a1, np.arctan2(ry, rz, out=a2), lo, hi, q):
+        return _plain_hip_and_joints(cfg, tl, com, pos)
     return pelvis, q
 
 

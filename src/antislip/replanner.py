@@ -82,7 +82,7 @@ from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Swing, Timeline, _knot_xy, move_footholds
 from .limits import sole_polygon
 from .lipm import mz_pend
-from .planner import SERIES, GaitPlan, _hip_and_joints
+from .planner import SERIES, GaitPlan, _flat_hip_and_joints, _hip_and_joints
 from .swing import (
     acceleration_bounds,
     bang_coast_bang_batch,
@@ -802,14 +802,6 @@ def _sole_boxes_of(sole) -> np.ndarray:
     return boxes
 
 
-@functools.lru_cache(maxsize=16)
-def _joint_range(actuators) -> tuple[np.ndarray, np.ndarray]:
-    """The twelve joints' position limits (lower, upper), rad, of an actuators config."""
-    lo, hi = np.array(actuators.per_joint("position_limit_rad"), dtype=float).T.copy()
-    lo.flags.writeable = hi.flags.writeable = False
-    return lo, hi
-
-
 def _moved_swings(tl: Timeline, first: int, xy: np.ndarray) -> SimpleNamespace:
     """The swings and ZMP knots of :func:`antislip.footsteps.move_footholds` (the same
     arithmetic), without the whole walk's static tracks (:func:`_static_window`)."""
@@ -897,30 +889,6 @@ def _least_x(a_up, a_dn, v0: float, distance: float, dt: float):
         )
     u[n] = 0.0
     return x, u
-
-
-def _flat_hip_and_joints(cfg, window, com: np.ndarray, pos: np.ndarray):
-    """:func:`antislip.planner._hip_and_joints` of the three-mass robot (no
-    ``robot.description``), its arithmetic compiled and its transcendentals numpy's, so the
-    same angles; its errors (a pose out of reach, a joint out of range) by the plain call."""
-    r = cfg.robot
-    geo = r.geometry
-    n = com.shape[0]
-    dz = r.com_height - geo.hip_height
-    rx, ry, rz, C, ck, hyp, knee, sk, a1, a2 = _IK_SCRATCH.take((10, 2, n))
-    A, B = geo.thigh_length, geo.shank_length
-    pelvis = np.empty((n, 3))
-    if _k.ik_pre(com, dz, geo.hip_width, A, B, pos, rx, ry, rz, C, ck, hyp, pelvis):
-        return _hip_and_joints(cfg, window, com, pos)
-    np.arccos(ck, out=knee)
-    _k.ik_alpha(np.sin(knee, out=sk), C, A, C)  # (asin's argument in C's place)
-    np.arcsin(C, out=ck)
-    lo, hi = _joint_range(r.actuators)
-    q = np.empty((n, 12))
-    np.arctan2(rx, hyp, out=a1)
-    if _k.ik_joints(knee, ck, a1, np.arctan2(ry, rz, out=a2), lo, hi, q):
-        return _hip_and_joints(cfg, window, com, pos)
-    return pelvis, q
 
 
 def _replan_walk_fast(
@@ -1279,7 +1247,9 @@ def _replan_walk_fast(
         )
     window = SimpleNamespace(t=plan.t[k:k1])
     if r.description is None:
-        pelvis, q = _flat_hip_and_joints(cfg, window, com, pos)
+        pelvis, q = _flat_hip_and_joints(
+            cfg, window, com, pos, _IK_SCRATCH.take((10, 2, com.shape[0]))
+        )
     else:
         pelvis, q = _hip_and_joints(cfg, window, com, pos)
     if moved and (
