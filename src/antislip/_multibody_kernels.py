@@ -3,10 +3,10 @@
 :func:`table1_dynamics` does, in one pass over the samples, the arithmetic of the numpy code it
 stands for (:mod:`antislip.multibody`'s ``_COMPILED = False`` path: ``_table1_link_motion``
 with :func:`antislip.kinematics.leg_fk`, ``_second_difference``, ``_angular_velocity``,
-``_spin_rate`` and the sums of ``whole_body``), operation for operation in the order numpy
-sums them where that order fixes the rounding; numpy's cost there was its (N, 3, 3)
-temporaries, not the arithmetic. Sums of three products that numpy hands to BLAS (a turned
-trunk's or the upper body's mass centre) may round differently in the last bit.
+``_spin_rate`` and the sums of ``whole_body``), operation for operation in numpy's order, so
+the same values (numpy's cost there was its (N, 3, 3) temporaries, not the arithmetic). A sum
+of three non-zero products that numpy hands to BLAS (a mass centre with three non-zero
+coordinates off a turned trunk or the upper body) may round differently in the last bit.
 """
 
 from __future__ import annotations
@@ -55,13 +55,10 @@ def _store(R_out, c_out, lk, k, o0, o1, o2, m, com):  # pragma: no cover - compi
 
 
 @numba.njit(cache=True, inline="always")
-def _dot3(a0, a1, a2, b0, b1, b2, in_order):  # pragma: no cover - compiled
-    """a · b summed as numpy's einsum sums it over a stack of 3 × 3 matrices: in order over a
-    strided stack (``in_order``; the legs' rotations, views of :func:`leg_fk`'s (3, 3, N)
-    arrays), the first and last product first over a contiguous one (the trunk's)."""
-    if in_order:
-        return (a0 * b0 + a1 * b1) + a2 * b2
-    return (a0 * b0 + a2 * b2) + a1 * b1
+def _dot3(a0, a1, a2, b0, b1, b2):  # pragma: no cover - compiled
+    """a · b, summed in order (numpy's einsum over the legs' strided rotations; the trunk's
+    and the upper body's rotations about z have a zero in every product, so any order)."""
+    return (a0 * b0 + a1 * b1) + a2 * b2
 
 
 @numba.njit(cache=True)
@@ -136,7 +133,6 @@ def table1_dynamics(
     for lk in range(mass.size):
         m = mass[lk]
         i0, i1, i2 = inertia[lk, 0], inertia[lk, 1], inertia[lk, 2]
-        seq = lk >= first_leg  # (the legs' rotations: leg_fk's strided views)
         for k in range(1, n - 1):  # ω from [ω]× = Ṙ Rᵀ (the mean of its skew pair)
             d = (
                 (R_out[lk, k + 1, 0, 0] - R_out[lk, k - 1, 0, 0]) / two_dt,
@@ -153,12 +149,12 @@ def table1_dynamics(
             r3, r4, r5 = R_out[lk, k, 1, 0], R_out[lk, k, 1, 1], R_out[lk, k, 1, 2]
             r6, r7, r8 = R_out[lk, k, 2, 0], R_out[lk, k, 2, 1], R_out[lk, k, 2, 2]
             # (Ṙ Rᵀ)_ij: row i of Ṙ times row j of R (einsum("nk,nk->n"))
-            w21 = _dot3(d[6], d[7], d[8], r3, r4, r5, seq)
-            w12 = _dot3(d[3], d[4], d[5], r6, r7, r8, seq)
-            w02 = _dot3(d[0], d[1], d[2], r6, r7, r8, seq)
-            w20 = _dot3(d[6], d[7], d[8], r0, r1, r2, seq)
-            w10 = _dot3(d[3], d[4], d[5], r0, r1, r2, seq)
-            w01 = _dot3(d[0], d[1], d[2], r3, r4, r5, seq)
+            w21 = _dot3(d[6], d[7], d[8], r3, r4, r5)
+            w12 = _dot3(d[3], d[4], d[5], r6, r7, r8)
+            w02 = _dot3(d[0], d[1], d[2], r6, r7, r8)
+            w20 = _dot3(d[6], d[7], d[8], r0, r1, r2)
+            w10 = _dot3(d[3], d[4], d[5], r0, r1, r2)
+            w01 = _dot3(d[0], d[1], d[2], r3, r4, r5)
             w[k, 0] = 0.5 * (w21 - w12)
             w[k, 1] = 0.5 * (w02 - w20)
             w[k, 2] = 0.5 * (w10 - w01)
@@ -187,15 +183,15 @@ def table1_dynamics(
             l0 = ((r0 * vx + r3 * vy) + r6 * vz) * i0
             l1 = ((r1 * vx + r4 * vy) + r7 * vz) * i1
             l2 = ((r2 * vx + r5 * vy) + r8 * vz) * i2
-            hx = _dot3(r0, r1, r2, l0, l1, l2, seq)
-            hy = _dot3(r3, r4, r5, l0, l1, l2, seq)
-            hz = _dot3(r6, r7, r8, l0, l1, l2, seq)
+            hx = _dot3(r0, r1, r2, l0, l1, l2)
+            hy = _dot3(r3, r4, r5, l0, l1, l2)
+            hz = _dot3(r6, r7, r8, l0, l1, l2)
             l0 = ((r0 * wx + r3 * wy) + r6 * wz) * i0
             l1 = ((r1 * wx + r4 * wy) + r7 * wz) * i1
             l2 = ((r2 * wx + r5 * wy) + r8 * wz) * i2
-            ux = _dot3(r0, r1, r2, l0, l1, l2, seq)
-            uy = _dot3(r3, r4, r5, l0, l1, l2, seq)
-            uz = _dot3(r6, r7, r8, l0, l1, l2, seq)
+            ux = _dot3(r0, r1, r2, l0, l1, l2)
+            uy = _dot3(r3, r4, r5, l0, l1, l2)
+            uz = _dot3(r6, r7, r8, l0, l1, l2)
             hx = hx + (wy * uz - wz * uy)  # ḣ = I_w ω̇ + ω × I_w ω
             hy = hy + (wz * ux - wx * uz)
             hz = hz + (wx * uy - wy * ux)
