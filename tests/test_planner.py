@@ -458,16 +458,34 @@ COMPILED_TOL = 1e-12  # rad, m: a compiled path against the numpy one it replace
     ids=["lumped", "distributed", "waist"],
 )
 def test_compiled_leg_ik_equals_leg_ik(overrides, monkeypatch):
-    """``planner._COMPILED_IK`` (the straight walk's IK, its arithmetic compiled) against
+    """``planner._COMPILED`` (the straight walk's IK, its arithmetic compiled) against
     :func:`antislip.kinematics.leg_ik` in chunks: the same pelvis and joint angles."""
     import antislip.planner as planner
 
     p = plan(load_config(overrides={"gait.steps": 3, **overrides}), case=1)
     pos = np.stack([p.ankle_left, p.ankle_right])
-    monkeypatch.setattr(planner, "_COMPILED_IK", False)
+    monkeypatch.setattr(planner, "_COMPILED", False)
     ref = planner._hip_and_joints(p.config, p.timeline, p.com, pos)
-    monkeypatch.setattr(planner, "_COMPILED_IK", True)
+    monkeypatch.setattr(planner, "_COMPILED", True)
     got = planner._hip_and_joints(p.config, p.timeline, p.com, pos)
     for a, b in zip(got, ref):
         np.testing.assert_allclose(a, b, rtol=0.0, atol=COMPILED_TOL)
     np.testing.assert_allclose(p.q, got[1], rtol=0.0, atol=COMPILED_TOL)
+
+
+@pytest.mark.parametrize("robot", sorted(ROBOTS))
+def test_compiled_plan_equals_the_numpy_plan(robot, monkeypatch):
+    """``planner._COMPILED`` off and on (the IK, the three-mass ZMP, the hip distance): the
+    same plan, every array and the summary's numbers."""
+    import antislip.planner as planner
+
+    src = ROBOTS[robot]
+    cfg = load_config(None if src is None else ROOT / src, overrides={"gait.steps": 3})
+    monkeypatch.setattr(planner, "_COMPILED", False)
+    ref = plan(cfg, case=1)
+    monkeypatch.setattr(planner, "_COMPILED", True)
+    got = plan(cfg, case=1)
+    for k in ("com", "q", "pelvis", "zmp_three_mass", "zmp_model", "mz_required"):
+        np.testing.assert_allclose(getattr(got, k), getattr(ref, k), rtol=0.0, atol=COMPILED_TOL)
+    for k in ("leg_extension_max", "zmp_three_mass_err_max_m", "knee_min_rad"):
+        np.testing.assert_allclose(got.summary[k], ref.summary[k], rtol=0.0, atol=COMPILED_TOL)

@@ -747,15 +747,17 @@ def _hip_and_joints(
         q = ik.solve(tl.t, base, {"left": pos[0], "right": pos[1]})
         ik.check_ranges(tl.t, q)
         return base, q
-    if _COMPILED_IK and not getattr(tl, "turns", False):
+    if _COMPILED and not getattr(tl, "turns", False):
         return _flat_hip_and_joints(cfg, tl, com, pos)
     return _plain_hip_and_joints(cfg, tl, com, pos)
 
 
 #: ``False`` solves the Table 1 robot's straight-walk leg IK with :func:`leg_ik` (numpy, in
-#: chunks) and checks the joint ranges after it: the reference the tests compare the compiled
-#: :func:`_flat_hip_and_joints` against. Not a setting.
-_COMPILED_IK = True
+#: chunks) and checks the joint ranges after it, and computes the plan's three-mass ZMP and
+#: its largest hip-ankle distance in numpy: the reference the tests compare the compiled
+#: :func:`_flat_hip_and_joints`, :func:`_zmp_three_mass` and :func:`_max_hip_ankle` against.
+#: Not a setting.
+_COMPILED = True
 
 
 def _plain_hip_and_joints(
@@ -1073,9 +1075,12 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
     iterations, change = stage["iterations"], stage["change"]
     com, com_acc = stage["com"], stage["com_acc"]
     com_vel = np.column_stack([st[:, 1, 0], st[:, 1, 1], np.zeros(n_all)])
-    zmp_3m = zmp_of_point_masses(
-        [r.m_pend, r.m_leg, r.m_leg], [com, pos[0], pos[1]], [com_acc, acc[0], acc[1]], g
-    )
+    if _COMPILED:
+        zmp_3m = _zmp_three_mass(r.m_pend, r.m_leg, com, com_acc, pos, acc, g, np.empty((n_all, 2)))
+    else:
+        zmp_3m = zmp_of_point_masses(
+            [r.m_pend, r.m_leg, r.m_leg], [com, pos[0], pos[1]], [com_acc, acc[0], acc[1]], g
+        )
     mz_3m, mz_pend_all = _three_mass_yaw(cfg, tl, com, com_acc, pos, acc)
     yaw, yaw_acc = yaw_tracks(tl, pos, acc) if tl.turns else (None, None)
     waist = waist_track(cfg, tl, pos, acc)
@@ -1091,10 +1096,13 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
     err_pend = zmp_pend - pend_ref
     err_model = (zmp_model - zmp_ref)[ss]
     reach = geo.thigh_length + geo.shank_length
-    d_hip = max(
-        float(np.max(np.linalg.norm(pelvis + np.array([0, s * hw, 0]) - pos[i], axis=1)))
-        for i, s in ((0, 1.0), (1, -1.0))
-    )
+    if _COMPILED:
+        d_hip = _max_hip_ankle(np.ascontiguousarray(pelvis, dtype=float), pos, hw)
+    else:
+        d_hip = max(
+            float(np.max(np.linalg.norm(pelvis + np.array([0, s * hw, 0]) - pos[i], axis=1)))
+            for i, s in ((0, 1.0), (1, -1.0))
+        )
     summary: dict[str, Any] = {
         "case": None,
         "swing_x": gait.swing_x,
@@ -1163,6 +1171,44 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
         waist=None if waist is None else waist[0],
         waist_acc=None if waist is None else waist[1],
     )
+
+
+@numba.njit(cache=True)
+def _zmp_three_mass(m_pend, m_leg, com, com_acc, pos, acc, g, out):  # pragma: no cover
+    """Eq. 1's ZMP (N, 2), m, of the three masses (the pendulum m_pend at the CoM (N, 3), each
+    leg m_leg at its ankle, ``pos``/``acc`` (2, N, 3)), into ``out``: x = Σ m_i [(z̈_i + g) x_i
+    − z_i ẍ_i] / Σ m_i (z̈_i + g), likewise y; :func:`zmp_of_point_masses`'s arithmetic
+    (compiled)."""
+    for k in range(com.shape[0]):
+        fz = m_pend * (com_acc[k, 2] + g)
+        den = 0.0 + fz
+        nx = (0.0 + fz * com[k, 0]) - (m_pend * com[k, 2]) * com_acc[k, 0]
+        ny = (0.0 + fz * com[k, 1]) - (m_pend * com[k, 2]) * com_acc[k, 1]
+        for leg in range(2):
+            fz = m_leg * (acc[leg, k, 2] + g)
+            nx = (nx + fz * pos[leg, k, 0]) - (m_leg * pos[leg, k, 2]) * acc[leg, k, 0]
+            ny = (ny + fz * pos[leg, k, 1]) - (m_leg * pos[leg, k, 2]) * acc[leg, k, 1]
+            den = den + fz
+        out[k, 0] = nx / den
+        out[k, 1] = ny / den
+    return out
+
+
+@numba.njit(cache=True)
+def _max_hip_ankle(pelvis, pos, hw):  # pragma: no cover - compiled
+    """max over both legs and every sample of |hip − ankle|, m, the hips at the pelvis
+    (N, 3) ± ``hw`` in y (left +), the ankles ``pos`` (2, N, 3): numpy's norm in its order."""
+    best = -np.inf
+    for leg in range(2):
+        side = (1.0 if leg == 0 else -1.0) * hw
+        for k in range(pelvis.shape[0]):
+            x = (pelvis[k, 0] + 0.0) - pos[leg, k, 0]
+            y = (pelvis[k, 1] + side) - pos[leg, k, 1]
+            z = (pelvis[k, 2] + 0.0) - pos[leg, k, 2]
+            d = np.sqrt((x * x + y * y) + z * z)
+            if d > best or np.isnan(d):
+                best = d
+    return best
 
 
 def _yaw_of(tl: Timeline, stage: dict) -> np.ndarray | None:
