@@ -158,27 +158,40 @@ def preview_gains(
 @numba.njit(cache=True)
 def _feedforward_rows(c, x1, ac, x_end, x_sum, nl, P, out):  # pragma: no cover - compiled
     """f(k) = c · S(k), S(k) = Σ_{j=1}^{N_L} X_j p(k+j), backward (compiled):
-    S(k) = X_1 p(k+1) + Ac_ᵀ S(k+1) − X_{N_L+1} p(k+N_L+1), p held at its last value."""
+    S(k) = X_1 p(k+1) + Ac_ᵀ S(k+1) − X_{N_L+1} p(k+N_L+1), p held at its last value
+    (the 4-state S in scalars: the recursion's latency, not memory, bounds it)."""
     n, k = P.shape
-    s = np.empty(4)
-    t = np.empty(4)
+    c0, c1, c2, c3 = c[0], c[1], c[2], c[3]
     for col in range(k):
         last = P[n - 1, col]
-        for a in range(4):
-            s[a] = x_sum[a] * last  # every preview sample is past the end
-        out[n - 1, col] = c[0] * s[0] + c[1] * s[1] + c[2] * s[2] + c[3] * s[3]
+        # every preview sample is past the end
+        s0, s1, s2, s3 = x_sum[0] * last, x_sum[1] * last, x_sum[2] * last, x_sum[3] * last
+        out[n - 1, col] = c0 * s0 + c1 * s1 + c2 * s2 + c3 * s3
         for i in range(n - 2, -1, -1):
             p_next = P[i + 1, col]
             p_far = P[min(i + nl + 1, n - 1), col]
-            for a in range(4):
-                t[a] = (
-                    x1[a] * p_next
-                    + (ac[a, 0] * s[0] + ac[a, 1] * s[1] + ac[a, 2] * s[2] + ac[a, 3] * s[3])
-                    - x_end[a] * p_far
-                )
-            for a in range(4):
-                s[a] = t[a]
-            out[i, col] = c[0] * s[0] + c[1] * s[1] + c[2] * s[2] + c[3] * s[3]
+            t0 = (
+                x1[0] * p_next
+                + (ac[0, 0] * s0 + ac[0, 1] * s1 + ac[0, 2] * s2 + ac[0, 3] * s3)
+                - x_end[0] * p_far
+            )
+            t1 = (
+                x1[1] * p_next
+                + (ac[1, 0] * s0 + ac[1, 1] * s1 + ac[1, 2] * s2 + ac[1, 3] * s3)
+                - x_end[1] * p_far
+            )
+            t2 = (
+                x1[2] * p_next
+                + (ac[2, 0] * s0 + ac[2, 1] * s1 + ac[2, 2] * s2 + ac[2, 3] * s3)
+                - x_end[2] * p_far
+            )
+            t3 = (
+                x1[3] * p_next
+                + (ac[3, 0] * s0 + ac[3, 1] * s1 + ac[3, 2] * s2 + ac[3, 3] * s3)
+                - x_end[3] * p_far
+            )
+            s0, s1, s2, s3 = t0, t1, t2, t3
+            out[i, col] = c0 * s0 + c1 * s1 + c2 * s2 + c3 * s3
     return out
 
 
