@@ -157,3 +157,24 @@ def test_compiled_whole_body_equals_the_numpy_model(overrides, monkeypatch):
         got.moment_about(P, ["left_foot", "right_shank"]),
         ref.moment_about(P, ["left_foot", "right_shank"]),
     )
+
+
+def test_floor_wrench_of_the_planner_rounds_equals_whole_body():
+    """``multibody._floor_wrench`` (the planner's rounds: no links kept, the links in a reused
+    scratch) gives whole_body's ZMP and moments, and a kept result survives a later call."""
+    from antislip.multibody import _floor_wrench
+
+    p = plan(load_config(overrides={"gait.steps": 3, "robot.mass_distribution": "distributed"}))
+    ref = whole_body(p.config, p.pelvis, p.q, p.dt)
+    got = _floor_wrench(p.config, p.pelvis, p.q, p.dt)
+    kept = (got.zmp.copy(), got.force.copy(), got.moment_origin.copy())
+    _floor_wrench(p.config, p.pelvis + 0.01, p.q[::-1].copy(), p.dt)  # the scratch rewritten
+    for a, b, c in zip(
+        (got.zmp, got.force, got.moment_origin), (ref.zmp, ref.force, ref.moment_origin), kept
+    ):
+        np.testing.assert_allclose(a, b, rtol=COMPILED_TOL, atol=COMPILED_TOL)
+        np.testing.assert_array_equal(a, c)
+    P = np.array([0.1, -0.05, 0.0])
+    np.testing.assert_allclose(
+        got.moment_about(P), ref.moment_about(P), rtol=COMPILED_TOL, atol=COMPILED_TOL
+    )

@@ -24,6 +24,7 @@ The Table 1 robot's model is compiled (:mod:`antislip._multibody_kernels`, numba
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -254,10 +255,13 @@ def _table1_whole_body(
     dt: float,
     trunk_yaw: np.ndarray | None,
     waist: np.ndarray | None,
+    keep_links: bool = True,
 ) -> WholeBody:
     """:func:`whole_body` of the Table 1 robot in one compiled pass
     (:func:`antislip._multibody_kernels.table1_dynamics`): the same links, placement and
-    sums as ``_table1_link_motion`` and the loop of :func:`whole_body`."""
+    sums as ``_table1_link_motion`` and the loop of :func:`whole_body`. Without
+    ``keep_links`` the links and their wrenches go to this thread's reused scratch (warm in
+    the cache; the result's ``links`` and per-link dicts are empty)."""
     g = cfg.robot.geometry
     links = list(robot_links(cfg).values())  # trunk, [upper_body], left leg, right leg
     inertia = np.array([lk.inertia for lk in links], dtype=float)  # (L, 3): principal
@@ -267,7 +271,7 @@ def _table1_whole_body(
     # one block for all the outputs: freed and allocated again round after round, it stays
     # in the heap (separate arrays were handed back to the system and faulted in again)
     size = nl * n
-    blk = np.empty(n * (18 * nl + 6))
+    blk = np.empty(n * (18 * nl + 6)) if keep_links else _SCRATCH.take(n * (18 * nl + 6))
     c, R = blk[: 3 * size].reshape(nl, n, 3), blk[3 * size : 12 * size].reshape(nl, n, 3, 3)
     f, mo = (
         blk[12 * size : 15 * size].reshape(nl, n, 3),
@@ -298,6 +302,8 @@ def _table1_whole_body(
         M0,
     )
     zmp = np.column_stack([-M0[:, 1] / F[:, 2], M0[:, 0] / F[:, 2]])
+    if not keep_links:  # (F and M0 copied out of the scratch)
+        return WholeBody(zmp, F.copy(), M0.copy(), [], {}, {})
     motions = [LinkMotion(lk, c[i], R[i]) for i, lk in enumerate(links)]
     return WholeBody(
         zmp=zmp,
@@ -307,3 +313,36 @@ def _table1_whole_body(
         link_force={lk.name: f[i] for i, lk in enumerate(links)},
         link_moment_origin={lk.name: mo[i] for i, lk in enumerate(links)},
     )
+
+
+def _floor_wrench(
+    cfg: Config,
+    pelvis: np.ndarray,
+    q: np.ndarray,
+    dt: float,
+    trunk_yaw: np.ndarray | None = None,
+    waist: np.ndarray | None = None,
+) -> WholeBody:
+    """:func:`whole_body` for the planner's multibody rounds, which read the ZMP and the
+    moments (``zmp``, ``force``, ``moment_origin``, :meth:`WholeBody.moment_about` of all links)
+    and not the links: the Table 1 robot's without them (the same values, its links written
+    to a reused scratch), a described robot's the same as :func:`whole_body`."""
+    if _COMPILED and cfg.robot.description is None:
+        return _table1_whole_body(cfg, pelvis, q, dt, trunk_yaw, waist, keep_links=False)
+    return whole_body(cfg, pelvis, q, dt, trunk_yaw, waist)
+
+
+class _Scratch(threading.local):
+    """Each thread's reused block for :func:`_floor_wrench`'s links, never part of a result."""
+
+    def __init__(self) -> None:
+        self.block = np.empty(0)
+
+    def take(self, size: int) -> np.ndarray:
+        """A float64 array of ``size`` (its values whatever the last call left)."""
+        if self.block.size < size:
+            self.block = np.empty(size)
+        return self.block[:size]
+
+
+_SCRATCH = _Scratch()

@@ -888,7 +888,7 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q,
     ``planner.mb_tol`` with the yaw limit kept, when the error stops improving, or after
     ``planner.mb_iterations`` rounds; the best round that keeps the yaw limit is returned.
     """
-    from .multibody import whole_body
+    from .multibody import _floor_wrench
 
     pl = cfg.planner
     friction = cfg.gait.swing_x == "friction"
@@ -901,7 +901,7 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q,
     for rnd in range(1, pl.mb_iterations + 1):
         yaw = _yaw_of(tl, stage)
         waist = waist_track(cfg, tl, stage["pos"], stage["acc"])
-        wb = whole_body(
+        wb = _floor_wrench(
             cfg,
             pelvis,
             q,
