@@ -375,6 +375,13 @@ def test_swing_tracks_into_an_earlier_rounds_arrays_equal_a_fresh_call(swing_x):
     for a, b in zip(fresh[:3], into[:3]):
         assert np.array_equal(a, b)
     assert fresh[3] == into[3]
+    with pytest.MonkeyPatch.context() as m:  # the compiled later round (planner._COMPILED) off
+        m.setattr(planner, "_COMPILED", False)
+        plain = planner._swing_tracks(cfg, tl, mz_a, tf_rest, lifts, margin, into=fresh[:3])
+    again = planner._swing_tracks(cfg, tl, mz_a, tf_rest, lifts, margin, into=into[:3])
+    for a, b in zip(plain[:3], again[:3]):
+        assert np.array_equal(a, b)
+    assert plain[3] == again[3]
 
 
 # ------------------------------------------------------ planner.friction_model: limit_surface

@@ -38,6 +38,8 @@ from .lipm import cart_table_zmp, mz_pend
 from .preview import _closed_loop, _feedforward_rows, preview_gains, preview_track
 from .provenance import provenance
 from .swing import (
+    _UNIT,
+    _bang_coast_bang_rows,
     bang_coast_bang_rows,
     landing_samples,
     lift_samples,
@@ -322,6 +324,24 @@ def _swing_tracks(
             phases = (n_lift, n_land)
             _write_swing(sw, lifts, phases, pos, acc, tf_all, u * length, udd * length, into)
             info[i] = {"t_ac_s": float("nan"), "t_de_s": float("nan")}
+    elif (
+        _COMPILED
+        and cfg.gait.swing_x == "friction"
+        and into is not None
+        and t_limit is None
+        and not tl.turns
+        and _later_swings(
+            tl,
+            mz_pend_swings,
+            groups or _swing_groups(cfg, tl, lifts, margin_nm, scale),
+            dt,
+            n_land,
+            pos,
+            acc,
+            info,
+        )
+    ):
+        pass  # (a later round's swings, compiled; where one fails, the plain loop raises)
     elif cfg.gait.swing_x == "friction":
         for grp in groups or _swing_groups(cfg, tl, lifts, margin_nm, scale):
             idx, n, n_x, tf, sgn, k, sc, dist = grp
@@ -345,6 +365,95 @@ def _swing_tracks(
             _write_swing(sw, lifts, (n_lift, n_land), pos, acc, tf_all, sx.x, sx.a, into)
             info[i] = {"t_ac_s": sx.t_ac, "t_de_s": sx.t_de}
     return pos, acc, tf_all, info
+
+
+def _later_swings(tl, mz_pend_swings, groups, dt, n_land, pos, acc, info) -> bool:
+    """A later round's friction swings on a straight walk (:func:`_swing_tracks` with
+    ``into``), each group in one compiled call (:func:`_later_swing_rows`); False, with the
+    arrays part-written, where a swing fails a check (the plain loop then raises its error)."""
+    for idx, n, n_x, tf, sgn, k, sc, dist in groups:
+        sws = [tl.swings[i] for i in idx]
+        t1, tau = np.empty(len(idx)), np.empty(len(idx))
+        ok = _later_swing_rows(
+            np.array([mz_pend_swings[i][:n_x] for i in idx]),
+            tf,
+            sgn[:, 0],
+            k[:, 0],
+            sc[:, 0],
+            dist,
+            float(dt),
+            _UNIT,
+            n,
+            n_land,
+            np.array([sw.leg for sw in sws]),
+            np.array([sw.k0 for sw in sws]),
+            np.array([sw.p_from[0] for sw in sws]),
+            np.array([sw.p_to[0] for sw in sws]),
+            pos,
+            acc,
+            t1,
+            tau,
+        )
+        if not ok:
+            return False
+        for row, i in enumerate(idx):
+            info[i] = {"t_ac_s": float(t1[row]), "t_de_s": float(tau[row])}
+    return True
+
+
+@numba.njit(cache=True)
+def _later_swing_rows(
+    mz, tf, sgn, k, sc, d, dt, unit, n, n_land, legs, k0, x_from, x_to, pos, acc, t1, tau,
+):  # fmt: skip  # pragma: no cover - compiled
+    """One group's friction swings (m rows of n samples, the forward motion on the first
+    n_x = n − n_land intervals) for M_z^pend ``mz`` (m, n_x), N m, compiled with the
+    arithmetic of the numpy calls they stand for: Eq. 24's bounds a_up, a_dn =
+    sc ((T_fcri − margin ± sgn M_z^pend) / k) (``tf`` (n_x,), ``sgn``, ``k`` = m_leg |Δy|,
+    ``sc`` (m,)), m/s²; :func:`antislip.swing.bang_coast_bang_rows` over ``d`` (m,), m (its
+    checks: bounds > 0, the travel within reach, the landing at rest to 1e-9 m; False if one
+    fails); each swing's x (from ``x_from`` to ``x_to``, m) and ẍ into ``pos``/``acc``
+    (2, N, 3) as ``_write_swing`` with ``into``; its switching times into ``t1``, ``tau``, s."""
+    m, n_x = mz.shape
+    a_up = np.empty((m, n_x))
+    a_dn = np.empty((m, n_x))
+    worst = np.inf
+    for r in range(m):
+        for j in range(n_x):
+            smz = sgn[r] * mz[r, j]
+            a_up[r, j] = sc[r] * ((tf[j] + smz) / k[r])
+            a_dn[r, j] = sc[r] * ((tf[j] - smz) / k[r])
+            worst = min(worst, a_up[r, j], a_dn[r, j])
+    if not worst > 0.0:  # (NaN too: the plain call decides)
+        return False
+    u = np.empty((m, n_x))
+    v = np.empty((m, n_x + 1))
+    x = np.empty((m, n_x + 1))
+    d_max = np.empty(m)
+    _bang_coast_bang_rows(a_up, a_dn, d, dt, unit, u, v, x, t1, tau, d_max)
+    err = 0.0
+    d_abs = 0.0
+    for r in range(m):
+        if not d[r] <= d_max[r] * (1 + 1e-12):
+            return False
+        err = max(err, abs(x[r, n_x] - max(d[r], 0.0)), abs(v[r, n_x]))
+        d_abs = max(d_abs, abs(d[r]))
+    if not err <= 1e-9 * max(1.0, d_abs):
+        return False
+    for r in range(m):
+        leg, s = legs[r], k0[r]
+        x[r, n_x] = max(d[r], 0.0)  # the landing exact
+        for t in range(s, s + n + 1):
+            pos[leg, t, 0] = x_to[r]  # the landing phase holds the foothold's x
+        for j in range(n_x + 1):
+            pos[leg, s + j, 0] = x_from[r] + x[r, j]
+        for t in range(s, s + n + 1):
+            acc[leg, t, 0] = 0.0
+        for j in range(n_x):
+            acc[leg, s + j, 0] = u[r, j]
+        acc[leg, s + n_x, 0] = 0.0
+        acc[leg, s + n, 0] = 0.0
+        acc[leg, s + n, 1] = 0.0
+    return True
 
 
 def _swing_groups(
@@ -753,10 +862,11 @@ def _hip_and_joints(
 
 
 #: ``False`` solves the Table 1 robot's straight-walk leg IK with :func:`leg_ik` (numpy, in
-#: chunks) and checks the joint ranges after it, and computes the plan's three-mass ZMP and
-#: its largest hip-ankle distance in numpy: the reference the tests compare the compiled
-#: :func:`_flat_hip_and_joints`, :func:`_zmp_three_mass` and :func:`_max_hip_ankle` against.
-#: Not a setting.
+#: chunks) and checks the joint ranges after it, solves and writes a later round's friction
+#: swings with :func:`antislip.swing.bang_coast_bang_rows` and ``_write_swing``, and computes
+#: the plan's three-mass ZMP and its largest hip-ankle distance in numpy: the reference the
+#: tests compare the compiled :func:`_flat_hip_and_joints`, :func:`_later_swings`,
+#: :func:`_zmp_three_mass` and :func:`_max_hip_ankle` against. Not a setting.
 _COMPILED = True
 
 
