@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -902,6 +903,23 @@ def _plain_hip_and_joints(
     return pelvis, q
 
 
+class _IKScratch(threading.local):
+    """Each thread's reused (10, 2, N) temporaries of :func:`_flat_hip_and_joints`, never part
+    of what it returns (fresh, ~1.3 MB a call on a 6-step walk, they were page faults)."""
+
+    def __init__(self) -> None:
+        self.block = np.empty(0)
+
+    def take(self, n: int) -> np.ndarray:
+        """(10, 2, n) float64, its values whatever the last call left."""
+        if self.block.size < 20 * n:
+            self.block = np.empty(20 * n)
+        return self.block[: 20 * n].reshape(10, 2, n)
+
+
+_IK_SCRATCH = _IKScratch()
+
+
 @functools.lru_cache(maxsize=16)
 def _joint_range(actuators) -> tuple[np.ndarray, np.ndarray]:
     """The twelve joints' position limits (lower, upper), rad, of an actuators config."""
@@ -917,12 +935,12 @@ def _flat_hip_and_joints(
     feet), its arithmetic compiled (``_replan_kernels.ik_pre``, ``ik_alpha``, ``ik_joints``)
     and its transcendentals numpy's, so the angles of :func:`leg_ik`; its errors (a pose out
     of reach, a joint out of range) by the plain call. ``buffers``: ten (2, N) arrays for the
-    temporaries (the replanner's reused ones), fresh if None."""
+    temporaries (the replanner's reused ones), this thread's reused ones if None."""
     r = cfg.robot
     geo = r.geometry
     n = com.shape[0]
     dz = r.com_height - geo.hip_height
-    rx, ry, rz, C, ck, hyp, knee, sk, a1, a2 = np.empty((10, 2, n)) if buffers is None else buffers
+    rx, ry, rz, C, ck, hyp, knee, sk, a1, a2 = _IK_SCRATCH.take(n) if buffers is None else buffers
     A, B = geo.thigh_length, geo.shank_length
     pelvis = np.empty((n, 3))
     if _rk.ik_pre(com, dz, geo.hip_width, A, B, pos, rx, ry, rz, C, ck, hyp, pelvis):
