@@ -561,37 +561,44 @@ def _pendulum_reference(cfg: Config, zmp_ref, pos, acc, offset) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _x_round(
-    ref_x, fac, x_legs, a_legs, off_x, mg, zc_g, m_pend, A, B, C, g_i, g_x,
+    ref, fac, x_legs, a_legs, off, naxes, mg, zc_g, m_pend, A, B, C, g_i, g_x,
     ff_c, ff_x1, ff_ac, ff_x_end, ff_x_sum, nl, sw_k, sw_o, pend_ref, st, zmp_pend, mz_out,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """A later round of the fixed point on x, compiled (these rounds' cost was array overhead),
-    with the arithmetic of the numpy functions it stands for, into the round's arrays:
-    the compensated reference's x, Eq. 31 as :func:`antislip.zmp._compensated_axis` from the
-    legs' factors ``fac`` (2 legs, (m z, m (g + z̈)), N) and their x, ẍ (2, N), plus ``off_x``;
-    its preview track (:func:`antislip.preview.preview_track`, the gains' fields); the
-    pendulum ZMP's x (:func:`antislip.lipm.cart_table_zmp`, ``zc_g`` = z_c / g); and M_z^pend
-    at the swings' samples ``sw_k`` about their support ankles ``sw_o``
-    (:func:`antislip.lipm.mz_pend`). The y columns of ``st`` and ``zmp_pend`` are read.
+    """A round of the fixed point on x (``naxes`` = 1: a later round) or on x and y (2: the
+    first), compiled (these rounds' cost was array overhead), with the arithmetic of the
+    numpy functions it stands for, into the round's arrays: the compensated reference
+    (Eq. 31 as :func:`antislip.zmp._compensated_axis`, from the reference ``ref`` (N, 2) and
+    the legs' factors ``fac`` (2 legs, (m z, m (g + z̈)), N) and their positions and
+    accelerations (2, N, 3)), plus ``off`` (N, 2), m; its preview track
+    (:func:`antislip.preview.preview_track`, the gains' fields); the pendulum ZMP
+    (:func:`antislip.lipm.cart_table_zmp`, ``zc_g`` = z_c / g); and M_z^pend at the swings'
+    samples ``sw_k`` about their support ankles ``sw_o`` (:func:`antislip.lipm.mz_pend`),
+    N m. With one axis the y columns of ``st`` and ``zmp_pend`` are read.
     """
-    n = ref_x.size
-    P = np.empty((n, 1))
-    for i in range(n):
-        r = ref_x[i]
-        corr = 0.0
-        for leg in range(2):
-            corr += fac[leg, 0, i] * a_legs[leg, i] - fac[leg, 1, i] * (x_legs[leg, i] - r)
-        P[i, 0] = (r + corr / mg) + off_x[i]
-    ff = np.empty((n, 1))
+    n = ref.shape[0]
+    P = np.empty((n, naxes))
+    for c in range(naxes):
+        for i in range(n):
+            r = ref[i, c]
+            corr = 0.0
+            for leg in range(2):
+                corr += fac[leg, 0, i] * a_legs[leg, i, c] - fac[leg, 1, i] * (
+                    x_legs[leg, i, c] - r
+                )
+            P[i, c] = (r + corr / mg) + off[i, c]
+    ff = np.empty((n, naxes))
     _feedforward_rows(ff_c, ff_x1, ff_ac, ff_x_end, ff_x_sum, nl, P, ff)
-    X0 = np.zeros((3, 1))
-    X0[0, 0] = P[0, 0]
-    out = np.empty((n, 4, 1))
+    X0 = np.zeros((3, naxes))
+    for c in range(naxes):
+        X0[0, c] = P[0, c]
+    out = np.empty((n, 4, naxes))
     _closed_loop(A, B, C, g_i, g_x, P, ff, X0, out)
     for i in range(n):
-        pend_ref[i, 0] = P[i, 0]
-        for c in range(4):
-            st[i, c, 0] = out[i, c, 0]
-        zmp_pend[i, 0] = out[i, 0, 0] - zc_g * out[i, 2, 0]
+        for c in range(naxes):
+            pend_ref[i, c] = P[i, c]
+            for v in range(4):
+                st[i, v, c] = out[i, v, c]
+            zmp_pend[i, c] = out[i, 0, c] - zc_g * out[i, 2, c]
     for j in range(sw_k.size):
         k = sw_k[j]
         mz_out[j] = m_pend * (
@@ -717,9 +724,22 @@ def _three_mass_stage(
         if tl.turns
         else None
     )
-    off_x = np.zeros(tl.t.size) if offset is None else np.ascontiguousarray(offset[:, 0])
+    off = np.zeros((tl.t.size, 2)) if offset is None else np.ascontiguousarray(offset, dtype=float)
     sc = scale or [1.0] * len(tl.swings)
     groups = _swing_groups(cfg, tl, lifts, margin, sc) if friction else None
+    x_round_args = (
+        r.m_pend * g,
+        r.com_height / g,
+        r.m_pend,
+        gains.A,
+        gains.B,
+        gains.C,
+        gains.g_i,
+        gains.g_x,
+        *gains.ff_terms,
+        sw_k,
+        sw_o,
+    )
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
         mz_all = None
         if not (fast and fixed_ref and iterations == 1 and max_iter > 1 and not coupled):
@@ -741,39 +761,30 @@ def _three_mass_stage(
                 profiles=profiles,
             )
         if st is None or not fast:
-            pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
-            st = preview_track(gains, pend_ref)  # (N, 4, 2)
             if fast and not fixed_ref:  # the legs' factors in the later rounds' x
                 factors = _leg_factors([r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g)
                 fac = np.array([[mz_f, mg_f] for mz_f, mg_f in factors])  # (2 legs, 2, N)
+            if _COMPILED and fast and not fixed_ref:  # x and y in one compiled call
+                n_all = tl.t.size
+                pend_ref, st, zmp_pend = (
+                    np.empty((n_all, 2)),
+                    np.empty((n_all, 4, 2)),
+                    np.empty((n_all, 2)),
+                )
+                mz_all = np.empty(sw_k.size)
+                _x_round(
+                    zmp_ref, fac, pos, acc, off, 2, *x_round_args, pend_ref, st, zmp_pend, mz_all
+                )
+            else:
+                pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
+                st = preview_track(gains, pend_ref)  # (N, 4, 2)
         elif not fixed_ref:
             # The swing's y, z and ÿ = 0 do not change between rounds (_swing_tracks rewrites
             # only x and ẍ), so neither do the reference's y nor the legs' factors in its x:
             # only x is compensated and tracked again, with the same arithmetic as the whole
             # reference (so exactly), in one compiled call.
             mz_all = np.empty(sw_k.size)
-            _x_round(
-                zmp_ref[:, 0],
-                fac,
-                pos[:, :, 0],
-                acc[:, :, 0],
-                off_x,
-                r.m_pend * g,
-                r.com_height / g,
-                r.m_pend,
-                gains.A,
-                gains.B,
-                gains.C,
-                gains.g_i,
-                gains.g_x,
-                *gains.ff_terms,
-                sw_k,
-                sw_o,
-                pend_ref,
-                st,
-                zmp_pend,
-                mz_all,
-            )
+            _x_round(zmp_ref, fac, pos, acc, off, 1, *x_round_args, pend_ref, st, zmp_pend, mz_all)
         if mz_all is None:
             zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
             # M_z^pend about each support ankle over its swing, every swing in one call
@@ -864,10 +875,12 @@ def _hip_and_joints(
 
 #: ``False`` solves the Table 1 robot's straight-walk leg IK with :func:`leg_ik` (numpy, in
 #: chunks) and checks the joint ranges after it, solves and writes a later round's friction
-#: swings with :func:`antislip.swing.bang_coast_bang_rows` and ``_write_swing``, and computes
-#: the plan's three-mass ZMP and its largest hip-ankle distance in numpy: the reference the
-#: tests compare the compiled :func:`_flat_hip_and_joints`, :func:`_later_swings`,
-#: :func:`_zmp_three_mass` and :func:`_max_hip_ankle` against. Not a setting.
+#: swings with :func:`antislip.swing.bang_coast_bang_rows` and ``_write_swing``, compensates
+#: and tracks the fast fixed point's first round in numpy (the later ones are always
+#: :func:`_x_round`), and computes the plan's three-mass ZMP and its largest hip-ankle
+#: distance in numpy: the reference the tests compare the compiled :func:`_flat_hip_and_joints`,
+#: :func:`_later_swings`, :func:`_x_round` (both axes), :func:`_zmp_three_mass` and
+#: :func:`_max_hip_ankle` against. Not a setting.
 _COMPILED = True
 
 
