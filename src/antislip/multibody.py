@@ -333,13 +333,18 @@ def _floor_wrench(
 
 
 class _Scratch(threading.local):
-    """Each thread's reused block for :func:`_floor_wrench`'s links, never part of a result."""
+    """Each thread's reused block for :func:`_floor_wrench`'s links, never part of a result.
+    Past ``MAX`` floats (a long walk's) a call gets a fresh array, so none is kept."""
+
+    MAX = 1 << 23  # floats, 64 MB (a 6-step walk's links take ~8 MB)
 
     def __init__(self) -> None:
         self.block = np.empty(0)
 
     def take(self, size: int) -> np.ndarray:
         """A float64 array of ``size`` (its values whatever the last call left)."""
+        if size > self.MAX:
+            return np.empty(size)
         if self.block.size < size:
             self.block = np.empty(size)
         return self.block[:size]

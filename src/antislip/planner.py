@@ -918,13 +918,18 @@ def _plain_hip_and_joints(
 
 class _IKScratch(threading.local):
     """Each thread's reused (10, 2, N) temporaries of :func:`_flat_hip_and_joints`, never part
-    of what it returns (fresh, ~1.3 MB a call on a 6-step walk, they were page faults)."""
+    of what it returns (fresh, ~1.3 MB a call on a 6-step walk, they were page faults). Past
+    ``MAX`` floats (a long walk's) a call gets a fresh array, so none is kept."""
+
+    MAX = 1 << 22  # floats, 32 MB
 
     def __init__(self) -> None:
         self.block = np.empty(0)
 
     def take(self, n: int) -> np.ndarray:
         """(10, 2, n) float64, its values whatever the last call left."""
+        if 20 * n > self.MAX:
+            return np.empty((10, 2, n))
         if self.block.size < 20 * n:
             self.block = np.empty(20 * n)
         return self.block[: 20 * n].reshape(10, 2, n)
