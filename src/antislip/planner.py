@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from . import _replan_kernels as _rk
 from .config import STRATEGY_SWING, Config, check_walk_size, config_to_dict
 from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Timeline, build_timeline
@@ -37,6 +39,8 @@ from .lipm import cart_table_zmp, mz_pend
 from .preview import _closed_loop, _feedforward_rows, preview_gains, preview_track
 from .provenance import provenance
 from .swing import (
+    _UNIT,
+    _bang_coast_bang_rows,
     bang_coast_bang_rows,
     landing_samples,
     lift_samples,
@@ -321,6 +325,24 @@ def _swing_tracks(
             phases = (n_lift, n_land)
             _write_swing(sw, lifts, phases, pos, acc, tf_all, u * length, udd * length, into)
             info[i] = {"t_ac_s": float("nan"), "t_de_s": float("nan")}
+    elif (
+        _COMPILED
+        and cfg.gait.swing_x == "friction"
+        and into is not None
+        and t_limit is None
+        and not tl.turns
+        and _later_swings(
+            tl,
+            mz_pend_swings,
+            groups or _swing_groups(cfg, tl, lifts, margin_nm, scale),
+            dt,
+            n_land,
+            pos,
+            acc,
+            info,
+        )
+    ):
+        pass  # (a later round's swings, compiled; where one fails, the plain loop raises)
     elif cfg.gait.swing_x == "friction":
         for grp in groups or _swing_groups(cfg, tl, lifts, margin_nm, scale):
             idx, n, n_x, tf, sgn, k, sc, dist = grp
@@ -344,6 +366,95 @@ def _swing_tracks(
             _write_swing(sw, lifts, (n_lift, n_land), pos, acc, tf_all, sx.x, sx.a, into)
             info[i] = {"t_ac_s": sx.t_ac, "t_de_s": sx.t_de}
     return pos, acc, tf_all, info
+
+
+def _later_swings(tl, mz_pend_swings, groups, dt, n_land, pos, acc, info) -> bool:
+    """A later round's friction swings on a straight walk (:func:`_swing_tracks` with
+    ``into``), each group in one compiled call (:func:`_later_swing_rows`); False, with the
+    arrays part-written, where a swing fails a check (the plain loop then raises its error)."""
+    for idx, n, n_x, tf, sgn, k, sc, dist in groups:
+        sws = [tl.swings[i] for i in idx]
+        t1, tau = np.empty(len(idx)), np.empty(len(idx))
+        ok = _later_swing_rows(
+            np.array([mz_pend_swings[i][:n_x] for i in idx]),
+            tf,
+            sgn[:, 0],
+            k[:, 0],
+            sc[:, 0],
+            dist,
+            float(dt),
+            _UNIT,
+            n,
+            n_land,
+            np.array([sw.leg for sw in sws]),
+            np.array([sw.k0 for sw in sws]),
+            np.array([sw.p_from[0] for sw in sws]),
+            np.array([sw.p_to[0] for sw in sws]),
+            pos,
+            acc,
+            t1,
+            tau,
+        )
+        if not ok:
+            return False
+        for row, i in enumerate(idx):
+            info[i] = {"t_ac_s": float(t1[row]), "t_de_s": float(tau[row])}
+    return True
+
+
+@numba.njit(cache=True)
+def _later_swing_rows(
+    mz, tf, sgn, k, sc, d, dt, unit, n, n_land, legs, k0, x_from, x_to, pos, acc, t1, tau,
+):  # fmt: skip  # pragma: no cover - compiled
+    """One group's friction swings (m rows of n samples, the forward motion on the first
+    n_x = n − n_land intervals) for M_z^pend ``mz`` (m, n_x), N m, compiled with the
+    arithmetic of the numpy calls they stand for: Eq. 24's bounds a_up, a_dn =
+    sc ((T_fcri − margin ± sgn M_z^pend) / k) (``tf`` (n_x,), ``sgn``, ``k`` = m_leg |Δy|,
+    ``sc`` (m,)), m/s²; :func:`antislip.swing.bang_coast_bang_rows` over ``d`` (m,), m (its
+    checks: bounds > 0, the travel within reach, the landing at rest to 1e-9 m; False if one
+    fails); each swing's x (from ``x_from`` to ``x_to``, m) and ẍ into ``pos``/``acc``
+    (2, N, 3) as ``_write_swing`` with ``into``; its switching times into ``t1``, ``tau``, s."""
+    m, n_x = mz.shape
+    a_up = np.empty((m, n_x))
+    a_dn = np.empty((m, n_x))
+    worst = np.inf
+    for r in range(m):
+        for j in range(n_x):
+            smz = sgn[r] * mz[r, j]
+            a_up[r, j] = sc[r] * ((tf[j] + smz) / k[r])
+            a_dn[r, j] = sc[r] * ((tf[j] - smz) / k[r])
+            worst = min(worst, a_up[r, j], a_dn[r, j])
+    if not worst > 0.0:  # (NaN too: the plain call decides)
+        return False
+    u = np.empty((m, n_x))
+    v = np.empty((m, n_x + 1))
+    x = np.empty((m, n_x + 1))
+    d_max = np.empty(m)
+    _bang_coast_bang_rows(a_up, a_dn, d, dt, unit, u, v, x, t1, tau, d_max)
+    err = 0.0
+    d_abs = 0.0
+    for r in range(m):
+        if not d[r] <= d_max[r] * (1 + 1e-12):
+            return False
+        err = max(err, abs(x[r, n_x] - max(d[r], 0.0)), abs(v[r, n_x]))
+        d_abs = max(d_abs, abs(d[r]))
+    if not err <= 1e-9 * max(1.0, d_abs):
+        return False
+    for r in range(m):
+        leg, s = legs[r], k0[r]
+        x[r, n_x] = max(d[r], 0.0)  # the landing exact
+        for t in range(s, s + n + 1):
+            pos[leg, t, 0] = x_to[r]  # the landing phase holds the foothold's x
+        for j in range(n_x + 1):
+            pos[leg, s + j, 0] = x_from[r] + x[r, j]
+        for t in range(s, s + n + 1):
+            acc[leg, t, 0] = 0.0
+        for j in range(n_x):
+            acc[leg, s + j, 0] = u[r, j]
+        acc[leg, s + n_x, 0] = 0.0
+        acc[leg, s + n, 0] = 0.0
+        acc[leg, s + n, 1] = 0.0
+    return True
 
 
 def _swing_groups(
@@ -450,37 +561,44 @@ def _pendulum_reference(cfg: Config, zmp_ref, pos, acc, offset) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _x_round(
-    ref_x, fac, x_legs, a_legs, off_x, mg, zc_g, m_pend, A, B, C, g_i, g_x,
+    ref, fac, x_legs, a_legs, off, naxes, mg, zc_g, m_pend, A, B, C, g_i, g_x,
     ff_c, ff_x1, ff_ac, ff_x_end, ff_x_sum, nl, sw_k, sw_o, pend_ref, st, zmp_pend, mz_out,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """A later round of the fixed point on x, compiled (these rounds' cost was array overhead),
-    with the arithmetic of the numpy functions it stands for, into the round's arrays:
-    the compensated reference's x, Eq. 31 as :func:`antislip.zmp._compensated_axis` from the
-    legs' factors ``fac`` (2 legs, (m z, m (g + z̈)), N) and their x, ẍ (2, N), plus ``off_x``;
-    its preview track (:func:`antislip.preview.preview_track`, the gains' fields); the
-    pendulum ZMP's x (:func:`antislip.lipm.cart_table_zmp`, ``zc_g`` = z_c / g); and M_z^pend
-    at the swings' samples ``sw_k`` about their support ankles ``sw_o``
-    (:func:`antislip.lipm.mz_pend`). The y columns of ``st`` and ``zmp_pend`` are read.
+    """A round of the fixed point on x (``naxes`` = 1: a later round) or on x and y (2: the
+    first), compiled (these rounds' cost was array overhead), with the arithmetic of the
+    numpy functions it stands for, into the round's arrays: the compensated reference
+    (Eq. 31 as :func:`antislip.zmp._compensated_axis`, from the reference ``ref`` (N, 2) and
+    the legs' factors ``fac`` (2 legs, (m z, m (g + z̈)), N) and their positions and
+    accelerations (2, N, 3)), plus ``off`` (N, 2), m; its preview track
+    (:func:`antislip.preview.preview_track`, the gains' fields); the pendulum ZMP
+    (:func:`antislip.lipm.cart_table_zmp`, ``zc_g`` = z_c / g); and M_z^pend at the swings'
+    samples ``sw_k`` about their support ankles ``sw_o`` (:func:`antislip.lipm.mz_pend`),
+    N m. With one axis the y columns of ``st`` and ``zmp_pend`` are read.
     """
-    n = ref_x.size
-    P = np.empty((n, 1))
-    for i in range(n):
-        r = ref_x[i]
-        corr = 0.0
-        for leg in range(2):
-            corr += fac[leg, 0, i] * a_legs[leg, i] - fac[leg, 1, i] * (x_legs[leg, i] - r)
-        P[i, 0] = (r + corr / mg) + off_x[i]
-    ff = np.empty((n, 1))
+    n = ref.shape[0]
+    P = np.empty((n, naxes))
+    for c in range(naxes):
+        for i in range(n):
+            r = ref[i, c]
+            corr = 0.0
+            for leg in range(2):
+                corr += fac[leg, 0, i] * a_legs[leg, i, c] - fac[leg, 1, i] * (
+                    x_legs[leg, i, c] - r
+                )
+            P[i, c] = (r + corr / mg) + off[i, c]
+    ff = np.empty((n, naxes))
     _feedforward_rows(ff_c, ff_x1, ff_ac, ff_x_end, ff_x_sum, nl, P, ff)
-    X0 = np.zeros((3, 1))
-    X0[0, 0] = P[0, 0]
-    out = np.empty((n, 4, 1))
+    X0 = np.zeros((3, naxes))
+    for c in range(naxes):
+        X0[0, c] = P[0, c]
+    out = np.empty((n, 4, naxes))
     _closed_loop(A, B, C, g_i, g_x, P, ff, X0, out)
     for i in range(n):
-        pend_ref[i, 0] = P[i, 0]
-        for c in range(4):
-            st[i, c, 0] = out[i, c, 0]
-        zmp_pend[i, 0] = out[i, 0, 0] - zc_g * out[i, 2, 0]
+        for c in range(naxes):
+            pend_ref[i, c] = P[i, c]
+            for v in range(4):
+                st[i, v, c] = out[i, v, c]
+            zmp_pend[i, c] = out[i, 0, c] - zc_g * out[i, 2, c]
     for j in range(sw_k.size):
         k = sw_k[j]
         mz_out[j] = m_pend * (
@@ -606,9 +724,22 @@ def _three_mass_stage(
         if tl.turns
         else None
     )
-    off_x = np.zeros(tl.t.size) if offset is None else np.ascontiguousarray(offset[:, 0])
+    off = np.zeros((tl.t.size, 2)) if offset is None else np.ascontiguousarray(offset, dtype=float)
     sc = scale or [1.0] * len(tl.swings)
     groups = _swing_groups(cfg, tl, lifts, margin, sc) if friction else None
+    x_round_args = (
+        r.m_pend * g,
+        r.com_height / g,
+        r.m_pend,
+        gains.A,
+        gains.B,
+        gains.C,
+        gains.g_i,
+        gains.g_x,
+        *gains.ff_terms,
+        sw_k,
+        sw_o,
+    )
     for iterations in range(1, max_iter + 1):  # noqa: B007 - reported below
         mz_all = None
         if not (fast and fixed_ref and iterations == 1 and max_iter > 1 and not coupled):
@@ -630,39 +761,30 @@ def _three_mass_stage(
                 profiles=profiles,
             )
         if st is None or not fast:
-            pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
-            st = preview_track(gains, pend_ref)  # (N, 4, 2)
             if fast and not fixed_ref:  # the legs' factors in the later rounds' x
                 factors = _leg_factors([r.m_leg, r.m_leg], [pos[0], pos[1]], [acc[0], acc[1]], g)
                 fac = np.array([[mz_f, mg_f] for mz_f, mg_f in factors])  # (2 legs, 2, N)
+            if _COMPILED and fast and not fixed_ref:  # x and y in one compiled call
+                n_all = tl.t.size
+                pend_ref, st, zmp_pend = (
+                    np.empty((n_all, 2)),
+                    np.empty((n_all, 4, 2)),
+                    np.empty((n_all, 2)),
+                )
+                mz_all = np.empty(sw_k.size)
+                _x_round(
+                    zmp_ref, fac, pos, acc, off, 2, *x_round_args, pend_ref, st, zmp_pend, mz_all
+                )
+            else:
+                pend_ref = _pendulum_reference(cfg, zmp_ref, pos, acc, offset)
+                st = preview_track(gains, pend_ref)  # (N, 4, 2)
         elif not fixed_ref:
             # The swing's y, z and ÿ = 0 do not change between rounds (_swing_tracks rewrites
             # only x and ẍ), so neither do the reference's y nor the legs' factors in its x:
             # only x is compensated and tracked again, with the same arithmetic as the whole
             # reference (so exactly), in one compiled call.
             mz_all = np.empty(sw_k.size)
-            _x_round(
-                zmp_ref[:, 0],
-                fac,
-                pos[:, :, 0],
-                acc[:, :, 0],
-                off_x,
-                r.m_pend * g,
-                r.com_height / g,
-                r.m_pend,
-                gains.A,
-                gains.B,
-                gains.C,
-                gains.g_i,
-                gains.g_x,
-                *gains.ff_terms,
-                sw_k,
-                sw_o,
-                pend_ref,
-                st,
-                zmp_pend,
-                mz_all,
-            )
+            _x_round(zmp_ref, fac, pos, acc, off, 1, *x_round_args, pend_ref, st, zmp_pend, mz_all)
         if mz_all is None:
             zmp_pend = cart_table_zmp(st[:, 0, :], st[:, 2, :], r.com_height, g)
             # M_z^pend about each support ankle over its swing, every swing in one call
@@ -746,6 +868,27 @@ def _hip_and_joints(
         q = ik.solve(tl.t, base, {"left": pos[0], "right": pos[1]})
         ik.check_ranges(tl.t, q)
         return base, q
+    if _COMPILED and not getattr(tl, "turns", False):
+        return _flat_hip_and_joints(cfg, tl, com, pos)
+    return _plain_hip_and_joints(cfg, tl, com, pos)
+
+
+#: ``False`` solves the Table 1 robot's straight-walk leg IK with :func:`leg_ik` (numpy, in
+#: chunks) and checks the joint ranges after it, solves and writes a later round's friction
+#: swings with :func:`antislip.swing.bang_coast_bang_rows` and ``_write_swing``, compensates
+#: and tracks the fast fixed point's first round in numpy (the later ones are always
+#: :func:`_x_round`), and computes the plan's three-mass ZMP and its largest hip-ankle
+#: distance in numpy: the reference the tests compare the compiled :func:`_flat_hip_and_joints`,
+#: :func:`_later_swings`, :func:`_x_round` (both axes), :func:`_zmp_three_mass` and
+#: :func:`_max_hip_ankle` against. Not a setting.
+_COMPILED = True
+
+
+def _plain_hip_and_joints(
+    cfg: Config, tl: Timeline, com: np.ndarray, pos: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_hip_and_joints` of the Table 1 robot by :func:`leg_ik` (numpy), straight or
+    turning; it raises the named errors of a pose out of reach or a joint out of range."""
     geo = cfg.robot.geometry
     pelvis = com - np.array([0.0, 0.0, cfg.robot.com_height - geo.hip_height])
     q = np.empty((tl.t.size, 12))
@@ -770,6 +913,64 @@ def _hip_and_joints(
                 leg=name,
             )
     _check_joint_ranges(cfg, tl.t, q)
+    return pelvis, q
+
+
+class _IKScratch(threading.local):
+    """Each thread's reused (10, 2, N) temporaries of :func:`_flat_hip_and_joints`, never part
+    of what it returns (fresh, ~1.3 MB a call on a 6-step walk, they were page faults). Past
+    ``MAX`` floats (a long walk's) a call gets a fresh array, so none is kept."""
+
+    MAX = 1 << 22  # floats, 32 MB
+
+    def __init__(self) -> None:
+        self.block = np.empty(0)
+
+    def take(self, n: int) -> np.ndarray:
+        """(10, 2, n) float64, its values whatever the last call left."""
+        if 20 * n > self.MAX:
+            return np.empty((10, 2, n))
+        if self.block.size < 20 * n:
+            self.block = np.empty(20 * n)
+        return self.block[: 20 * n].reshape(10, 2, n)
+
+
+_IK_SCRATCH = _IKScratch()
+
+
+@functools.lru_cache(maxsize=16)
+def _joint_range(actuators) -> tuple[np.ndarray, np.ndarray]:
+    """The twelve joints' position limits (lower, upper), rad, of an actuators config."""
+    lo, hi = np.array(actuators.per_joint("position_limit_rad"), dtype=float).T.copy()
+    lo.flags.writeable = hi.flags.writeable = False
+    return lo, hi
+
+
+def _flat_hip_and_joints(
+    cfg: Config, tl, com: np.ndarray, pos: np.ndarray, buffers=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_hip_and_joints` of the Table 1 robot on a straight walk (upright trunk, flat
+    feet), its arithmetic compiled (``_replan_kernels.ik_pre``, ``ik_alpha``, ``ik_joints``)
+    and its transcendentals numpy's, so the angles of :func:`leg_ik`; its errors (a pose out
+    of reach, a joint out of range) by the plain call. ``buffers``: ten (2, N) arrays for the
+    temporaries (the replanner's reused ones), this thread's reused ones if None."""
+    r = cfg.robot
+    geo = r.geometry
+    n = com.shape[0]
+    dz = r.com_height - geo.hip_height
+    rx, ry, rz, C, ck, hyp, knee, sk, a1, a2 = _IK_SCRATCH.take(n) if buffers is None else buffers
+    A, B = geo.thigh_length, geo.shank_length
+    pelvis = np.empty((n, 3))
+    if _rk.ik_pre(com, dz, geo.hip_width, A, B, pos, rx, ry, rz, C, ck, hyp, pelvis):
+        return _plain_hip_and_joints(cfg, tl, com, pos)
+    np.arccos(ck, out=knee)
+    _rk.ik_alpha(np.sin(knee, out=sk), C, A, C)  # (asin's argument in C's place)
+    np.arcsin(C, out=ck)
+    lo, hi = _joint_range(r.actuators)
+    q = np.empty((n, 12))
+    np.arctan2(rx, hyp, out=a1)
+    if _rk.ik_joints(knee, ck, a1, np.arctan2(ry, rz, out=a2), lo, hi, q):
+        return _plain_hip_and_joints(cfg, tl, com, pos)
     return pelvis, q
 
 
@@ -833,7 +1034,7 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q,
     ``planner.mb_tol`` with the yaw limit kept, when the error stops improving, or after
     ``planner.mb_iterations`` rounds; the best round that keeps the yaw limit is returned.
     """
-    from .multibody import whole_body
+    from .multibody import _floor_wrench
 
     pl = cfg.planner
     friction = cfg.gait.swing_x == "friction"
@@ -846,7 +1047,7 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q,
     for rnd in range(1, pl.mb_iterations + 1):
         yaw = _yaw_of(tl, stage)
         waist = waist_track(cfg, tl, stage["pos"], stage["acc"])
-        wb = whole_body(
+        wb = _floor_wrench(
             cfg,
             pelvis,
             q,
@@ -1020,9 +1221,12 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
     iterations, change = stage["iterations"], stage["change"]
     com, com_acc = stage["com"], stage["com_acc"]
     com_vel = np.column_stack([st[:, 1, 0], st[:, 1, 1], np.zeros(n_all)])
-    zmp_3m = zmp_of_point_masses(
-        [r.m_pend, r.m_leg, r.m_leg], [com, pos[0], pos[1]], [com_acc, acc[0], acc[1]], g
-    )
+    if _COMPILED:
+        zmp_3m = _zmp_three_mass(r.m_pend, r.m_leg, com, com_acc, pos, acc, g, np.empty((n_all, 2)))
+    else:
+        zmp_3m = zmp_of_point_masses(
+            [r.m_pend, r.m_leg, r.m_leg], [com, pos[0], pos[1]], [com_acc, acc[0], acc[1]], g
+        )
     mz_3m, mz_pend_all = _three_mass_yaw(cfg, tl, com, com_acc, pos, acc)
     yaw, yaw_acc = yaw_tracks(tl, pos, acc) if tl.turns else (None, None)
     waist = waist_track(cfg, tl, pos, acc)
@@ -1038,10 +1242,13 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
     err_pend = zmp_pend - pend_ref
     err_model = (zmp_model - zmp_ref)[ss]
     reach = geo.thigh_length + geo.shank_length
-    d_hip = max(
-        float(np.max(np.linalg.norm(pelvis + np.array([0, s * hw, 0]) - pos[i], axis=1)))
-        for i, s in ((0, 1.0), (1, -1.0))
-    )
+    if _COMPILED:
+        d_hip = _max_hip_ankle(np.ascontiguousarray(pelvis, dtype=float), pos, hw)
+    else:
+        d_hip = max(
+            float(np.max(np.linalg.norm(pelvis + np.array([0, s * hw, 0]) - pos[i], axis=1)))
+            for i, s in ((0, 1.0), (1, -1.0))
+        )
     summary: dict[str, Any] = {
         "case": None,
         "swing_x": gait.swing_x,
@@ -1110,6 +1317,44 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
         waist=None if waist is None else waist[0],
         waist_acc=None if waist is None else waist[1],
     )
+
+
+@numba.njit(cache=True)
+def _zmp_three_mass(m_pend, m_leg, com, com_acc, pos, acc, g, out):  # pragma: no cover
+    """Eq. 1's ZMP (N, 2), m, of the three masses (the pendulum m_pend at the CoM (N, 3), each
+    leg m_leg at its ankle, ``pos``/``acc`` (2, N, 3)), into ``out``: x = Σ m_i [(z̈_i + g) x_i
+    − z_i ẍ_i] / Σ m_i (z̈_i + g), likewise y; :func:`zmp_of_point_masses`'s arithmetic
+    (compiled)."""
+    for k in range(com.shape[0]):
+        fz = m_pend * (com_acc[k, 2] + g)
+        den = 0.0 + fz
+        nx = (0.0 + fz * com[k, 0]) - (m_pend * com[k, 2]) * com_acc[k, 0]
+        ny = (0.0 + fz * com[k, 1]) - (m_pend * com[k, 2]) * com_acc[k, 1]
+        for leg in range(2):
+            fz = m_leg * (acc[leg, k, 2] + g)
+            nx = (nx + fz * pos[leg, k, 0]) - (m_leg * pos[leg, k, 2]) * acc[leg, k, 0]
+            ny = (ny + fz * pos[leg, k, 1]) - (m_leg * pos[leg, k, 2]) * acc[leg, k, 1]
+            den = den + fz
+        out[k, 0] = nx / den
+        out[k, 1] = ny / den
+    return out
+
+
+@numba.njit(cache=True)
+def _max_hip_ankle(pelvis, pos, hw):  # pragma: no cover - compiled
+    """max over both legs and every sample of |hip − ankle|, m, the hips at the pelvis
+    (N, 3) ± ``hw`` in y (left +), the ankles ``pos`` (2, N, 3): numpy's norm in its order."""
+    best = -np.inf
+    for leg in range(2):
+        side = (1.0 if leg == 0 else -1.0) * hw
+        for k in range(pelvis.shape[0]):
+            x = (pelvis[k, 0] + 0.0) - pos[leg, k, 0]
+            y = (pelvis[k, 1] + side) - pos[leg, k, 1]
+            z = (pelvis[k, 2] + 0.0) - pos[leg, k, 2]
+            d = np.sqrt((x * x + y * y) + z * z)
+            if d > best or np.isnan(d):
+                best = d
+    return best
 
 
 def _yaw_of(tl: Timeline, stage: dict) -> np.ndarray | None:
