@@ -153,9 +153,9 @@ def test_the_readme_romeo_walks_ten_strides_at_a_1s_cycle():
 @pytest.mark.parametrize(
     ("fastest", "fall_s", "strides", "mz_ratio"),
     [
-        ("fastest_romeo", 5.23, 5, 1.90),
-        ("fastest_g1", 4.24, 5, 2.01),
-        ("fastest_g1_multibody", 7.28, 8, 0.88),
+        ("fastest_romeo", 5.19, 5, 1.68),
+        ("fastest_g1", 4.26, 5, 2.15),
+        ("fastest_g1_multibody", 7.73, 8, 1.43),
     ],
 )
 @pytest.mark.slow

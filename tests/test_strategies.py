@@ -73,28 +73,45 @@ def test_romeo_s_trunk_yaw_buys_a_fifth_more_speed(romeo):
         assert v[st]["waist_max_abs_torque_nm"] <= keep * w.torque_limit_nm
 
 
+@pytest.fixture(scope="module")
+def romeo_multibody():
+    """Each strategy's plan at its minimum cycle, Romeo, multibody model, 20 strides (the
+    rows of docs/results/strategies_romeo)."""
+    from antislip import plan
+    from antislip.strategies import STRATEGIES, _with_strategy
+
+    c = load_config(EXAMPLES / "romeo.yaml", {"planner.model": "multibody", "gait.steps": 20})
+    return {
+        st: plan(_with_strategy(c, st), 1 if st != "counter_rotation" else None)
+        for st in STRATEGIES
+    }
+
+
 @pytest.mark.slow
-def test_the_readme_romeo_strategies_planned_with_the_multibody_model():
+def test_the_readme_romeo_strategies_planned_with_the_multibody_model(romeo_multibody):
     """Headline (README, docs/results/strategies_romeo): with the multibody model Romeo's
     counter-rotation is 9.8 % and both 11.3 % faster than swing shaping (0.758 km/h)."""
-    c = load_config(EXAMPLES / "romeo.yaml", {"planner.model": "multibody", "gait.steps": 20})
-    rows, _ = compare_strategies(c, simulate_walks=False)
-    v = {r["strategy"]: r for r in rows}
-    assert v["swing_shaping"]["speed_kmh"] == pytest.approx(0.758, abs=0.002)
-    assert v["counter_rotation"]["speed_vs_swing_shaping"] == pytest.approx(0.098, abs=0.003)
-    assert v["both"]["speed_vs_swing_shaping"] == pytest.approx(0.113, abs=0.003)
+    v = {st: p.summary["speed_kmh"] for st, p in romeo_multibody.items()}
+    assert v["swing_shaping"] == pytest.approx(0.758, abs=0.002)
+    assert v["counter_rotation"] / v["swing_shaping"] - 1 == pytest.approx(0.098, abs=0.003)
+    assert v["both"] / v["swing_shaping"] - 1 == pytest.approx(0.113, abs=0.003)
 
 
 @pytest.mark.slow
-def test_the_readme_romeo_walks_are_not_slip_free():
+def test_the_readme_romeo_walks_are_not_slip_free(romeo_multibody):
     """Headline (README, docs/results/strategies_romeo): at each strategy's minimum cycle
     (multibody), 20 strides stabilized, no Romeo walk stays within 0.2°; swing shaping and
     both fall."""
-    c = load_config(EXAMPLES / "romeo.yaml", {"planner.model": "multibody", "gait.steps": 20})
-    rows, _ = compare_strategies(c)
-    v = {r["strategy"]: r for r in rows}
-    assert all(not r["slip_free"] and r["total_foot_yaw_slip_deg"] > 1.0 for r in rows)
-    assert v["swing_shaping"]["fell"] and v["both"]["fell"]
+    import warnings
+
+    from antislip.sim import simulate
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = {st: simulate(p).metrics for st, p in romeo_multibody.items()}
+    assert all(r["total_foot_yaw_slip_deg"] > 1.0 for r in m.values())
+    assert m["swing_shaping"]["fell"] and m["both"]["fell"]
+    assert m["counter_rotation"]["completed"]
 
 
 def test_the_readme_g1_strategies():
@@ -135,11 +152,11 @@ def test_every_strategy_walks_slip_free_in_mujoco(tmp_path):
 
 @pytest.mark.slow
 def test_the_fastest_gait_of_both():
-    """Headline (README, docs/results/strategies/fastest_both): 3.552 km/h, 6.7 % over swing
+    """Headline (README, docs/results/strategies/fastest_both): 3.564 km/h, 7.0 % over swing
     shaping's 3.330 (docs/results/strategies/fastest_swing_shaping), the legs' joint speed
     binding."""
     from antislip.fastest import fastest_gait
 
     res = fastest_gait(CFG.with_overrides({"robot.waist_yaw": True,
                                            "planner.yaw_strategy": "both"}))  # fmt: skip
-    assert res.speed_kmh == pytest.approx(3.552, abs=0.005)
+    assert res.speed_kmh == pytest.approx(3.564, abs=0.005)

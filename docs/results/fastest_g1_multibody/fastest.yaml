@@ -92,18 +92,30 @@ robot:
       ankle_roll:
       - -0.5
       - 0.5
+  waist_yaw: false
+  waist:
+    joint: null
+    position_limit_rad:
+    - -0.5
+    - 0.5
+    torque_limit_nm: 100.0
+    velocity_limit_rad_s: 6.0
+    upper_body_fraction: 0.8
+    upper_body_inertia: null
 gait:
-  step_length: 0.3568807760039684
+  step_length: 0.37999139835525064
   step_width: 0.13
   steps: 6
-  cycle: 0.5515789473684211
+  cycle: 0.5652631578947369
   double_support_ratio: 0.05
-  step_height: 0.04291589891596741
+  step_height: 0.02142639288200008
   swing_x: friction
   zmp_compensation: true
   closing_step: true
   landing_time: 0.04
   landing_clearance: 0.003
+  turn_per_step: 0.0
+  foot_clearance: 0.01
 ground:
   mu_static: 0.75
   mu_design: 0.5
@@ -123,6 +135,7 @@ planner:
   mpend_iterations: 30
   mpend_tol: 0.001
   friction_model: moment_only
+  yaw_strategy: swing_shaping
 sim:
   control: stabilized
   state: estimated

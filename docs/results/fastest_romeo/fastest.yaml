@@ -110,18 +110,30 @@ robot:
       ankle_roll:
       - -0.5
       - 0.5
+  waist_yaw: false
+  waist:
+    joint: null
+    position_limit_rad:
+    - -0.5
+    - 0.5
+    torque_limit_nm: 100.0
+    velocity_limit_rad_s: 6.0
+    upper_body_fraction: 0.8
+    upper_body_inertia: null
 gait:
-  step_length: 0.2057380420109729
+  step_length: 0.20366659413609553
   step_width: 0.192
   steps: 6
-  cycle: 0.6178947368421053
+  cycle: 0.611578947368421
   double_support_ratio: 0.05
-  step_height: 0.02004011164480177
+  step_height: 0.02000286032301963
   swing_x: friction
   zmp_compensation: true
   closing_step: true
   landing_time: 0.04
   landing_clearance: 0.003
+  turn_per_step: 0.0
+  foot_clearance: 0.01
 ground:
   mu_static: 0.75
   mu_design: 0.5
@@ -140,6 +152,8 @@ planner:
   mb_iterations: 12
   mpend_iterations: 30
   mpend_tol: 0.001
+  friction_model: moment_only
+  yaw_strategy: swing_shaping
 sim:
   control: stabilized
   state: estimated

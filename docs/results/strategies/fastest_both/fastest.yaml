@@ -86,19 +86,21 @@ robot:
       - 0.5
   waist_yaw: true
   waist:
+    joint: null
     position_limit_rad:
     - -0.5
     - 0.5
     torque_limit_nm: 100.0
     velocity_limit_rad_s: 6.0
     upper_body_fraction: 0.8
+    upper_body_inertia: null
 gait:
-  step_length: 0.5370030307307632
+  step_length: 0.5429055119474778
   step_width: 0.172
   steps: 6
-  cycle: 0.5442105263157895
+  cycle: 0.548421052631579
   double_support_ratio: 0.05
-  step_height: 0.04234393074957489
+  step_height: 0.03546191893964579
   swing_x: friction
   zmp_compensation: true
   closing_step: true

@@ -86,19 +86,21 @@ robot:
       - 0.5
   waist_yaw: true
   waist:
+    joint: null
     position_limit_rad:
     - -0.5
     - 0.5
     torque_limit_nm: 100.0
     velocity_limit_rad_s: 6.0
     upper_body_fraction: 0.8
+    upper_body_inertia: null
 gait:
-  step_length: 0.5191120032732106
+  step_length: 0.5278094749036172
   step_width: 0.172
   steps: 6
-  cycle: 0.6273684210526316
+  cycle: 0.6336842105263158
   double_support_ratio: 0.05
-  step_height: 0.04306342056184156
+  step_height: 0.043032282180580084
   swing_x: quartic
   zmp_compensation: true
   closing_step: true
