@@ -16,11 +16,11 @@ own minimum is ``min_slip_free_cycle(cfg, swing_x="quartic")``, what ``antislip 
 (the paper's T_min, Eq. 25). The exact cycle is near it: M_z^pend adds or removes a sample or
 two. The search plans the bound's cycle, then walks one sample at a time (down while feasible,
 up while not) for :data:`SCAN` samples; beyond that it grows by 10 % and bisects (feasibility is
-monotone in the cycle there). A limit that a longer cycle does not cure (a joint range, a leg
-out of reach, a numerical failure) is raised at once, not searched past; but a leg out of
-reach or a joint out of range is searched past like the yaw limit (a shorter cycle sways the
-pendulum further), up to :data:`POSE_SEARCH` times the bound's single support; then the first
-one met (at the shortest cycle tried) is raised.
+monotone in the cycle there). A leg out of reach or a joint out of its range is searched past
+like the yaw limit (a shorter cycle sways the pendulum further), up to :data:`POSE_SEARCH`
+times the bound's single support; then the first one met (at the shortest cycle tried) is
+raised. Any other limit, which a longer cycle does not cure (a numerical failure), is raised
+at once, not searched past.
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def _curable(exc: InfeasibleGait) -> bool:
 
 
 def _pose(exc: InfeasibleGait) -> bool:
-    """A joint out of its range: a shorter cycle's larger sway, which the scan walks past."""
+    """A joint out of its range: a shorter cycle's larger sway, which the search walks past."""
     return exc.limit.startswith("joint range")
 
 
@@ -107,9 +107,11 @@ def min_slip_free_cycle(
         swing_x: the swing to search for; ``None`` takes ``cfg.gait.swing_x``.
 
     Raises:
-        InfeasibleGait: no single support up to 10 s keeps the limit, or a limit that a
-            longer cycle does not cure (joint range, numerical) binds.
-        UnreachablePose: a leg cannot reach the footholds at any cycle tried.
+        InfeasibleGait: no single support up to 10 s keeps the limit, a joint stays out of
+            its range up to ``POSE_SEARCH`` × the bound, or a limit that a longer cycle does not
+            cure (numerical) binds.
+        UnreachablePose: a leg cannot reach the footholds at any cycle tried (up to
+            ``POSE_SEARCH`` × the bound).
     """
     from .planner import _plan  # the planner calls this module for ``gait.cycle: min``
 
@@ -135,16 +137,19 @@ def min_slip_free_cycle(
                 if not _curable(exc):
                     if not _pose(exc):
                         raise
-                    if n > POSE_SEARCH * n0:  # the pose of the bound's cycle, the first met
-                        raise unreachable.get(min(unreachable, default=n), exc) from None
-                    unreachable[n] = exc
+                    out_of_pose(n, exc)
                 tried[n] = None
-            except UnreachablePose as exc:  # a faster cycle sways further: walk up past it
-                if n > POSE_SEARCH * n0:
-                    raise unreachable.get(min(unreachable, default=n), exc) from None
-                unreachable[n] = exc
+            except UnreachablePose as exc:
+                out_of_pose(n, exc)
                 tried[n] = None
         return tried[n]
+
+    def out_of_pose(n: int, exc: Exception) -> None:
+        """A faster cycle sways further: walk up past it, up to POSE_SEARCH × the bound, then
+        raise the first one met."""
+        if n > POSE_SEARCH * n0:
+            raise unreachable.get(min(unreachable, default=n), exc) from None
+        unreachable[n] = exc
 
     def found(n: int) -> MinCycle:
         return MinCycle(
