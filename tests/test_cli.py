@@ -165,3 +165,26 @@ def test_turning_study_writes_its_table(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "gait.turn_per_step" in err
     assert not (tmp_path / "s").exists()
+
+
+def test_strategies_cycle_scan_writes_its_table_and_refuses_bad_cycles(tmp_path, capsys):
+    """`antislip strategies --cycles`: every strategy planned (and here not simulated) at
+    each cycle, a refused plan named in its row; a cycle out of (0, 10] s or not a number is
+    one line, exit 2, and no output folder."""
+    out = tmp_path / "s"
+    argv = ["strategies", "--out", str(out), "--quiet", "--no-sim", "--strides", "2",
+            "--cycles", "0.5,0.8"]  # fmt: skip
+    assert main(argv) == 0
+    text = (out / "strategies.md").read_text()
+    assert "Each strategy at given cycles" in text and "refused: " in text
+    assert "not simulated" in text and "fastest slip-free" not in text
+    scan = json.loads((out / "strategies.json").read_text())["scan"]
+    assert [(r["strategy"], r["cycle_s"]) for r in scan][:2] == [("swing_shaping", 0.5),
+                                                                   ("swing_shaping", 0.8)]
+    assert "plan_error" in scan[0] and scan[1]["plan_mz_ratio_max"] <= 1.0
+    for bad in ("0,0.8", "fast"):
+        capsys.readouterr()
+        assert main(["strategies", "--out", str(tmp_path / bad), "--cycles", bad]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "--cycles" in err
+        assert not (tmp_path / bad).exists()

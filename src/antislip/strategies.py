@@ -78,10 +78,13 @@ def _simulated(p) -> dict[str, Any]:
     return row
 
 
-def scan_cycles(cfg: Config, cycles: list[float]) -> list[dict[str, Any]]:
-    """Each strategy at each of ``cycles`` (s), planned and simulated: the plan's speed and
-    peak |M_z|/T_fcri or the limit it breaks (one line), and the walk's metrics; the fastest
-    slip-free cycle of a strategy is its shortest row with ``slip_free``."""
+def scan_cycles(
+    cfg: Config, cycles: list[float], *, simulate_walks: bool = True
+) -> list[dict[str, Any]]:
+    """Each strategy at each of ``cycles`` (s), planned and (``simulate_walks``) simulated:
+    the plan's speed and peak |M_z|/T_fcri or the limit it breaks (one line), and the walk's
+    metrics; the fastest slip-free cycle of a strategy is its shortest row with
+    ``slip_free``."""
     from .planner import plan
 
     out = []
@@ -100,7 +103,8 @@ def scan_cycles(cfg: Config, cycles: list[float]) -> list[dict[str, Any]]:
                 plan_mz_ratio_max=p.summary["mz_ratio_max"],
                 waist_max_abs_rad=p.summary.get("waist_max_abs_rad", 0.0),
             )
-            row.update(_simulated(p))
+            if simulate_walks:
+                row.update(_simulated(p))
             out.append(row)
     return out
 
@@ -143,7 +147,7 @@ def compare_strategies(
     for r in rows:
         r["speed_vs_swing_shaping"] = r["speed_kmh"] / base - 1.0
     bound = _bound(cfg, plans)
-    scan = scan_cycles(cfg, list(cycles)) if cycles else []
+    scan = scan_cycles(cfg, list(cycles), simulate_walks=simulate_walks) if cycles else []
     if out_dir is not None:
         from .io import atomic_write, write_json
         from .provenance import provenance
@@ -311,14 +315,15 @@ def strategies_markdown(
                 lines.append(f"| {r['strategy']} | {r['cycle_s']:.3f} | refused: "
                              f"{r['plan_error']} | | | | | |")  # fmt: skip
                 continue
+            sim = "completed" in r
             lines.append(
                 f"| {r['strategy']} | {r['cycle_s']:.3f} | {r['speed_kmh']:.3f} | "
                 f"{r['plan_mz_ratio_max']:.3f} | {r['waist_max_abs_rad']:.3f} | "
-                f"{r['total_foot_yaw_slip_deg']:.3f} | {_walk(r)} | "
-                f"{'yes' if r['slip_free'] else 'no'} |"
-            )
+                + (f"{r['total_foot_yaw_slip_deg']:.3f} | {_walk(r)} | "
+                   f"{'yes' if r['slip_free'] else 'no'} |" if sim else "— | not simulated | — |")
+            )  # fmt: skip
         lines.append("")
-        for st in STRATEGIES:
+        for st in STRATEGIES if any("completed" in r for r in scan) else ():
             ok = [r for r in scan if r["strategy"] == st and r.get("slip_free")]
             best = min(ok, key=lambda r: r["cycle_s"]) if ok else None
             lines.append(
