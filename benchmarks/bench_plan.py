@@ -94,6 +94,7 @@ def bench_drake(plan) -> None:
     print(
         f"ours, full plan (swing, compensation, preview, IK) / drake CoM only: {ours / drake:.3f}"
     )
+    _paired_ratios(run, cfg)
     d = np.abs(com[:, :2] - plan.com[:, :2])
     print(
         f"max |CoM_ours - CoM_drake| (Drake R = {r_drake:g}): {d.max() * 1e3:.2f} mm, "
@@ -102,6 +103,30 @@ def bench_drake(plan) -> None:
 
 
 _median_plan_time = float("nan")
+
+
+def _paired_ratios(drake_run, cfg, pairs: int = 15, runs: int = 3) -> None:
+    """Issue 11's ratios from interleaved timings: ``pairs`` times, the median of ``runs``
+    back-to-back runs of Drake's dense plan, of our Case 1 plan at its cycle and of the lumped
+    multibody plan (cycle 0.7 s), each warm (its first run is not the only one); the median
+    of the per-pair ratios, with their range (a noisy VM slows all three alike, so the ratios
+    scatter less than ratios of separate medians)."""
+    fixed = cfg.with_overrides({"gait.cycle": antislip.plan(cfg, case=1).summary["cycle_s"]})
+    over = {"gait.cycle": 0.7, "planner.model": "multibody", "robot.mass_distribution": "lumped"}
+    mb = antislip.load_config(overrides=over)
+    r1, rm = [], []
+    for _ in range(pairs):
+        td = statistics.median(_time(drake_run, runs))
+        t1 = statistics.median(_time(lambda: antislip.plan(fixed, case=1), runs))
+        tm = statistics.median(_time(lambda: antislip.plan(mb, case=1), runs))
+        r1.append(t1 / td)
+        rm.append(tm / td)
+    for what, r, target in (("Case 1 plan", r1, 0.3), ("multibody plan", rm, 2.5)):
+        print(
+            f"paired ({pairs} x {runs} runs each): {what} / drake median "
+            f"{statistics.median(r):.3f} (range {min(r):.3f}-{max(r):.3f}; "
+            f"issue 11 target <= {target})"
+        )
 
 
 def main() -> None:

@@ -7,6 +7,8 @@ from hypothesis import strategies as st
 
 from antislip import InfeasibleGait
 from antislip.swing import (
+    _UNIT,
+    _bang_coast_bang_rows,
     _reach_at_rest,
     acceleration_bounds,
     bang_coast_bang,
@@ -62,6 +64,35 @@ def test_property_lands_exactly_and_never_exceeds_the_bounds(n, seed, frac):
     assert abs(x[-1] - d) < 1e-9 and abs(v[-1]) < 1e-9
     assert sx.x[-1] == d and sx.v[-1] == 0.0
     assert np.all(np.diff(sx.x) >= -1e-15)  # never walks backwards
+
+
+def _rows(a_up, a_dn, d, bisect):
+    m, n = a_up.shape
+    out = [np.empty((m, n)), np.empty((m, n + 1)), np.empty((m, n + 1))]
+    out += [np.empty(m), np.empty(m), np.empty(m)]
+    _bang_coast_bang_rows(a_up, a_dn, d, DT, _UNIT, *out, bisect)
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n=st.integers(2, 600),
+    m=st.integers(1, 8),
+    seed=st.integers(0, 10_000),
+    lo=st.floats(0.1, 20.0),
+)
+def test_property_the_bisected_root_search_is_the_full_grid_search_bit_for_bit(n, m, seed, lo):
+    """Each level's bracket found by bisection (7 of the 65 grid points) is the full grid's
+    count of negative points, so the swing is the same to the bit, whenever the travel is
+    below the bang-bang distance (at it the travel is flat in t1 and the root ill-posed)."""
+    rng = np.random.default_rng(seed)
+    a_up, a_dn = rng.uniform(lo, 3 * lo, (m, n)), rng.uniform(lo, 3 * lo, (m, n))
+    d_max = _rows(a_up, a_dn, np.zeros(m), True)[5]
+    d = d_max * rng.uniform(0.0, 0.999, m)
+    d[rng.random(m) < 0.1] = 0.0  # a swing that does not travel
+    fast, full = _rows(a_up, a_dn, d, True), _rows(a_up, a_dn, d, False)
+    for a, b in zip(fast, full):
+        assert np.array_equal(a, b)
 
 
 @settings(max_examples=40, deadline=None)

@@ -111,12 +111,19 @@ def table1_dynamics(
             h = hip_y[leg]
             h0, h1, h2 = p0 + Rp[1] * h, p1 + Rp[4] * h, p2 + Rp[7] * h
             lt = first_leg + 3 * leg
-            T = _times_rot(Rp, 2, np.cos(q[k, j0]), np.sin(q[k, j0]))
-            T = _times_rot(T, 0, np.cos(q[k, j0 + 1]), np.sin(q[k, j0 + 1]))
+            # (cos, sin) of the six joints; a walk with flat feet has hip yaw 0 (cos 0 = 1,
+            # sin ±0 = ±0) and ankle roll = −hip roll (cos even, sin odd): those are not
+            # computed again (the trigonometry is most of this pass)
+            qy, qr, qa = q[k, j0], q[k, j0 + 1], q[k, j0 + 5]
+            cy, sy = (1.0, qy) if qy == 0.0 else (np.cos(qy), np.sin(qy))
+            cr, sr = np.cos(qr), np.sin(qr)
+            ca, sa = (cr, -sr) if qa == -qr else (np.cos(qa), np.sin(qa))
+            T = _times_rot(Rp, 2, cy, sy)
+            T = _times_rot(T, 0, cr, sr)
             Rt = _times_rot(T, 1, np.cos(q[k, j0 + 2]), np.sin(q[k, j0 + 2]))
             Rs = _times_rot(Rt, 1, np.cos(q[k, j0 + 3]), np.sin(q[k, j0 + 3]))
             T = _times_rot(Rs, 1, np.cos(q[k, j0 + 4]), np.sin(q[k, j0 + 4]))
-            Rf = _times_rot(T, 0, np.cos(q[k, j0 + 5]), np.sin(q[k, j0 + 5]))
+            Rf = _times_rot(T, 0, ca, sa)
             k0 = h0 - thigh_length * Rt[2]
             k1 = h1 - thigh_length * Rt[5]
             k2 = h2 - thigh_length * Rt[8]

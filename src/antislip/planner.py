@@ -536,6 +536,14 @@ def _support_point(tl: Timeline, pos: np.ndarray) -> np.ndarray:
     return o
 
 
+def _yaw_about(wb, p_world: np.ndarray) -> np.ndarray:
+    """(N,) z of :meth:`antislip.multibody.WholeBody.moment_about` (M_0 − P × F), N m: the
+    one component the rounds read, with ``np.cross``'s arithmetic for it (P_x F_y − P_y F_x)."""
+    return wb.moment_origin[:, 2] - (
+        p_world[:, 0] * wb.force[:, 1] - p_world[:, 1] * wb.force[:, 0]
+    )
+
+
 def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else 0.0
 
@@ -1056,8 +1064,10 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q,
             None if waist is None else waist[0],
         )
         err = wb.zmp - zmp_ref
-        e_max = float(np.max(np.abs(err[ss])))
-        mz_mb = wb.moment_about(_support_point(tl, stage["pos"]))[:, 2]
+        err_ss = err[ss]
+        err_max = np.max(np.abs(err_ss), axis=0)
+        e_max = float(np.max(err_max))
+        mz_mb = _yaw_about(wb, _support_point(tl, stage["pos"]))
         tf = stage["tf_all"]
         per_swing = [
             float(np.max(np.abs(mz_mb[sw.k0 : sw.k0 + sw.n]) / tf[sw.k0 : sw.k0 + sw.n]))
@@ -1067,8 +1077,8 @@ def _multibody_rounds(cfg, tl, zmp_ref, gains, lifts, tf_rest, stage, pelvis, q,
         rounds.append(
             {
                 "round": rnd,
-                "zmp_err_max_m": np.max(np.abs(err[ss]), axis=0).tolist(),
-                "zmp_err_rms_m": np.sqrt(np.mean(err[ss] ** 2, axis=0)).tolist(),
+                "zmp_err_max_m": err_max.tolist(),
+                "zmp_err_rms_m": np.sqrt(np.mean(err_ss**2, axis=0)).tolist(),
                 "mz_ratio_max": ratio,
                 "swing_bound_scale": list(scale),
             }
@@ -1233,7 +1243,7 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
     waist_peaks = {} if waist is None else check_waist(cfg, tl.t, *waist)
     if wb is not None:
         zmp_model = wb.zmp
-        mz_required = wb.moment_about(_support_point(tl, pos))[:, 2]
+        mz_required = _yaw_about(wb, _support_point(tl, pos))
     else:
         zmp_model, mz_required = zmp_3m, mz_3m
     geo = r.geometry

@@ -113,8 +113,18 @@ def _distance(t1, v_up, x_up, x_dn, scale, flat, rf, n, dt):  # pragma: no cover
     return xu - (x_dn[k] * (1 - f) + x_dn[k + 1] * f)
 
 
+@numba.njit(cache=True, inline="always")
+def _grid_y(stage, x, v_up, x_up, x_dn, scale, flat, rf, n, dt, T):  # pragma: no cover
+    """The root finder's function at t1 = x: t1 + τ(t1) − T (stage 0), the travel (stage 1)."""
+    if stage == 0:
+        k, f = _at(x / dt, n)
+        v = v_up[k] * (1 - f) + v_up[k + 1] * f
+        return (x + _tau_of_v(v, scale, flat, rf, n, dt)) - T
+    return _distance(x, v_up, x_up, x_dn, scale, flat, rf, n, dt)
+
+
 @numba.njit(cache=True)
-def _bang_coast_bang_rows(a_up, a_dn, d, dt, unit, u, v_out, x_out, t1_out, tau_out, d_max):  # noqa: E501 # pragma: no cover
+def _bang_coast_bang_rows(a_up, a_dn, d, dt, unit, u, v_out, x_out, t1_out, tau_out, d_max, bisect=True):  # noqa: E501 # pragma: no cover
     """Switching times (t1, τ), held accelerations u (m, n), velocity and position v, x (m, n + 1)
     of m bang-coast-bang profiles travelling d (m,) on n intervals, and each row's bang-bang
     travel d_max (compiled).
@@ -124,6 +134,11 @@ def _bang_coast_bang_rows(a_up, a_dn, d, dt, unit, u, v_out, x_out, t1_out, tau_
     (likewise for braking over the last τ), so the tables below are exact; each root is found
     by 4 levels of a 65-point grid (which brackets it to T/65⁴) and linear interpolation,
     first for the bang-bang switch t1 + τ(t1) = T, then for the travel min(d, d_max).
+
+    Both functions grow with t1 (the bounds are positive), so a level's bracket, the first
+    grid point where the function is not negative, is found by bisection on the grid
+    (``bisect``: 7 of the 65 points, the same points and values; ``bisect=False`` evaluates
+    and counts all 65, the reference the tests compare it with).
     """
     m, n = a_up.shape
     T = n * dt
@@ -163,23 +178,33 @@ def _bang_coast_bang_rows(a_up, a_dn, d, dt, unit, u, v_out, x_out, t1_out, tau_
                 span = hi - lo
                 for p in range(pts):
                     xs[p] = lo + span * unit[p]
-                    if stage == 0:  # bang-bang: t1 + τ(t1) − T
-                        k, f = _at(xs[p] / dt, n)
-                        v = v_up[k] * (1 - f) + v_up[k + 1] * f
-                        ys[p] = (xs[p] + _tau_of_v(v, scale, flat, rf, n, dt)) - T
-                    else:
-                        ys[p] = _distance(xs[p], v_up, x_up, x_dn, scale, flat, rf, n, dt)
-                if stage == 1:
-                    if _level == 0:  # the first grid ends at t1_max: its travel is d_max
-                        d_max[r] = ys[pts - 1]
-                        target = min(d[r], d_max[r])
+                if stage == 1 and _level == 0:  # the first grid ends at t1_max: d_max
+                    d_max[r] = _grid_y(1, xs[pts - 1], v_up, x_up, x_dn, scale, flat, rf, n, dt, T)
+                    target = min(d[r], d_max[r])
+                if bisect:  # ys[p] only where the bisection looks, and at the bracket
+                    a, b = 0, pts  # the count of negative points lies in [a, b]
+                    while a < b:
+                        p = (a + b) // 2
+                        y = _grid_y(stage, xs[p], v_up, x_up, x_dn, scale, flat, rf, n, dt, T)
+                        ys[p] = y - target if stage == 1 else y
+                        if ys[p] < 0:
+                            a = p + 1
+                        else:
+                            b = p
+                    cnt = a
+                    i = min(max(cnt, 1), pts - 1)
+                    for p in (i - 1, i):
+                        y = _grid_y(stage, xs[p], v_up, x_up, x_dn, scale, flat, rf, n, dt, T)
+                        ys[p] = y - target if stage == 1 else y
+                else:
                     for p in range(pts):
-                        ys[p] -= target
-                cnt = 0
-                for p in range(pts):
-                    if ys[p] < 0:
-                        cnt += 1
-                i = min(max(cnt, 1), pts - 1)
+                        y = _grid_y(stage, xs[p], v_up, x_up, x_dn, scale, flat, rf, n, dt, T)
+                        ys[p] = y - target if stage == 1 else y
+                    cnt = 0
+                    for p in range(pts):
+                        if ys[p] < 0:
+                            cnt += 1
+                    i = min(max(cnt, 1), pts - 1)
                 lo, hi = xs[i - 1], xs[i]
             ylo, yhi = min(ys[i - 1], 0.0), max(ys[i], 0.0)
             den = yhi - ylo if yhi > ylo else 1.0
