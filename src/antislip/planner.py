@@ -584,7 +584,7 @@ def _x_round(
     N m. With one axis the y columns of ``st`` and ``zmp_pend`` are read.
     """
     n = ref.shape[0]
-    P = np.empty((n, naxes))
+    P = pend_ref[:, :naxes]  # the round's columns, written in place
     for c in range(naxes):
         for i in range(n):
             r = ref[i, c]
@@ -599,13 +599,10 @@ def _x_round(
     X0 = np.zeros((3, naxes))
     for c in range(naxes):
         X0[0, c] = P[0, c]
-    out = np.empty((n, 4, naxes))
+    out = st[:, :, :naxes]
     _closed_loop(A, B, C, g_i, g_x, P, ff, X0, out)
-    for i in range(n):
-        for c in range(naxes):
-            pend_ref[i, c] = P[i, c]
-            for v in range(4):
-                st[i, v, c] = out[i, v, c]
+    for c in range(naxes):
+        for i in range(n):
             zmp_pend[i, c] = out[i, 0, c] - zc_g * out[i, 2, c]
     for j in range(sw_k.size):
         k = sw_k[j]

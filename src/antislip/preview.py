@@ -155,43 +155,63 @@ def preview_gains(
     )
 
 
+@numba.njit(cache=True, inline="always")
+def _ff_step(x1, ac, x_end, s0, s1, s2, s3, p_next, p_far):  # pragma: no cover - compiled
+    """S(k) = X_1 p(k+1) + Ac_ᵀ S(k+1) − X_{N_L+1} p(k+N_L+1), from S(k+1) = (s0 … s3)."""
+    t0 = (
+        x1[0] * p_next
+        + (ac[0, 0] * s0 + ac[0, 1] * s1 + ac[0, 2] * s2 + ac[0, 3] * s3)
+        - x_end[0] * p_far
+    )
+    t1 = (
+        x1[1] * p_next
+        + (ac[1, 0] * s0 + ac[1, 1] * s1 + ac[1, 2] * s2 + ac[1, 3] * s3)
+        - x_end[1] * p_far
+    )
+    t2 = (
+        x1[2] * p_next
+        + (ac[2, 0] * s0 + ac[2, 1] * s1 + ac[2, 2] * s2 + ac[2, 3] * s3)
+        - x_end[2] * p_far
+    )
+    t3 = (
+        x1[3] * p_next
+        + (ac[3, 0] * s0 + ac[3, 1] * s1 + ac[3, 2] * s2 + ac[3, 3] * s3)
+        - x_end[3] * p_far
+    )
+    return t0, t1, t2, t3
+
+
 @numba.njit(cache=True)
 def _feedforward_rows(c, x1, ac, x_end, x_sum, nl, P, out):  # pragma: no cover - compiled
     """f(k) = c · S(k), S(k) = Σ_{j=1}^{N_L} X_j p(k+j), backward (compiled):
     S(k) = X_1 p(k+1) + Ac_ᵀ S(k+1) − X_{N_L+1} p(k+N_L+1), p held at its last value
-    (the 4-state S in scalars: the recursion's latency, not memory, bounds it)."""
+    (the 4-state S in scalars: the recursion's latency, not memory, bounds it, so two
+    columns run in one loop, their chains side by side; each column's arithmetic is its own)."""
     n, k = P.shape
     c0, c1, c2, c3 = c[0], c[1], c[2], c[3]
-    for col in range(k):
-        last = P[n - 1, col]
+    col = 0
+    while col < k:
+        pair = col + 1 < k
+        a, b = col, col + 1 if pair else col
         # every preview sample is past the end
-        s0, s1, s2, s3 = x_sum[0] * last, x_sum[1] * last, x_sum[2] * last, x_sum[3] * last
-        out[n - 1, col] = c0 * s0 + c1 * s1 + c2 * s2 + c3 * s3
-        for i in range(n - 2, -1, -1):
-            p_next = P[i + 1, col]
-            p_far = P[min(i + nl + 1, n - 1), col]
-            t0 = (
-                x1[0] * p_next
-                + (ac[0, 0] * s0 + ac[0, 1] * s1 + ac[0, 2] * s2 + ac[0, 3] * s3)
-                - x_end[0] * p_far
-            )
-            t1 = (
-                x1[1] * p_next
-                + (ac[1, 0] * s0 + ac[1, 1] * s1 + ac[1, 2] * s2 + ac[1, 3] * s3)
-                - x_end[1] * p_far
-            )
-            t2 = (
-                x1[2] * p_next
-                + (ac[2, 0] * s0 + ac[2, 1] * s1 + ac[2, 2] * s2 + ac[2, 3] * s3)
-                - x_end[2] * p_far
-            )
-            t3 = (
-                x1[3] * p_next
-                + (ac[3, 0] * s0 + ac[3, 1] * s1 + ac[3, 2] * s2 + ac[3, 3] * s3)
-                - x_end[3] * p_far
-            )
-            s0, s1, s2, s3 = t0, t1, t2, t3
-            out[i, col] = c0 * s0 + c1 * s1 + c2 * s2 + c3 * s3
+        la, lb = P[n - 1, a], P[n - 1, b]
+        s0, s1, s2, s3 = x_sum[0] * la, x_sum[1] * la, x_sum[2] * la, x_sum[3] * la
+        r0, r1, r2, r3 = x_sum[0] * lb, x_sum[1] * lb, x_sum[2] * lb, x_sum[3] * lb
+        out[n - 1, a] = c0 * s0 + c1 * s1 + c2 * s2 + c3 * s3
+        out[n - 1, b] = c0 * r0 + c1 * r1 + c2 * r2 + c3 * r3
+        if pair:
+            for i in range(n - 2, -1, -1):
+                far = min(i + nl + 1, n - 1)
+                s0, s1, s2, s3 = _ff_step(x1, ac, x_end, s0, s1, s2, s3, P[i + 1, a], P[far, a])
+                r0, r1, r2, r3 = _ff_step(x1, ac, x_end, r0, r1, r2, r3, P[i + 1, b], P[far, b])
+                out[i, a] = c0 * s0 + c1 * s1 + c2 * s2 + c3 * s3
+                out[i, b] = c0 * r0 + c1 * r1 + c2 * r2 + c3 * r3
+        else:
+            for i in range(n - 2, -1, -1):
+                far = min(i + nl + 1, n - 1)
+                s0, s1, s2, s3 = _ff_step(x1, ac, x_end, s0, s1, s2, s3, P[i + 1, a], P[far, a])
+                out[i, a] = c0 * s0 + c1 * s1 + c2 * s2 + c3 * s3
+        col += 2
     return out
 
 
@@ -205,25 +225,43 @@ def _feedforward(gains: PreviewGains, P: np.ndarray) -> np.ndarray:
     return _feedforward_rows(*gains.ff_terms, P, np.empty(P.shape))
 
 
+@numba.njit(cache=True, inline="always")
+def _cl_step(A, B, C, g_i, g_x, x0, x1, x2, integ, p, f):  # pragma: no cover - compiled
+    """One sample of Eq. 33: the error sum, the jerk u and the next state."""
+    integ += C[0] * x0 + C[1] * x1 + C[2] * x2 - p
+    u = -g_i * integ - (g_x[0] * x0 + g_x[1] * x1 + g_x[2] * x2) - f
+    y0 = A[0, 0] * x0 + A[0, 1] * x1 + A[0, 2] * x2 + B[0] * u
+    y1 = A[1, 1] * x1 + A[1, 2] * x2 + B[1] * u
+    y2 = A[2, 2] * x2 + B[2] * u
+    return integ, u, y0, y1, y2
+
+
 @numba.njit(cache=True)
 def _closed_loop(A, B, C, g_i, g_x, P, ff, X0, out):  # pragma: no cover - compiled
     """Eq. 33 sample by sample for each column of P (compiled): the state x(k), and the jerk
-    u(k) = −G_i Σ_{i≤k} e(i) − G_x x(k) − ff(k) held after it, into out (n, 4, k)."""
+    u(k) = −G_i Σ_{i≤k} e(i) − G_x x(k) − ff(k) held after it, into out (n, 4, k); two
+    columns in one loop (the recursion's latency bounds it), each with its own arithmetic."""
     n, k = P.shape
-    for c in range(k):
-        x0, x1, x2 = X0[0, c], X0[1, c], X0[2, c]
-        integ = 0.0
-        for i in range(n):
-            integ += C[0] * x0 + C[1] * x1 + C[2] * x2 - P[i, c]
-            u = -g_i * integ - (g_x[0] * x0 + g_x[1] * x1 + g_x[2] * x2) - ff[i, c]
-            out[i, 0, c] = x0
-            out[i, 1, c] = x1
-            out[i, 2, c] = x2
-            out[i, 3, c] = u
-            y0 = A[0, 0] * x0 + A[0, 1] * x1 + A[0, 2] * x2 + B[0] * u
-            y1 = A[1, 1] * x1 + A[1, 2] * x2 + B[1] * u
-            x2 = A[2, 2] * x2 + B[2] * u
-            x0, x1 = y0, y1
+    col = 0
+    while col < k:
+        pair = col + 1 < k
+        a, b = col, col + 1 if pair else col
+        x0, x1, x2 = X0[0, a], X0[1, a], X0[2, a]
+        z0, z1, z2 = X0[0, b], X0[1, b], X0[2, b]
+        ia = ib = 0.0
+        if pair:
+            for i in range(n):
+                out[i, 0, a], out[i, 1, a], out[i, 2, a] = x0, x1, x2
+                out[i, 0, b], out[i, 1, b], out[i, 2, b] = z0, z1, z2
+                ia, ua, x0, x1, x2 = _cl_step(A, B, C, g_i, g_x, x0, x1, x2, ia, P[i, a], ff[i, a])
+                ib, ub, z0, z1, z2 = _cl_step(A, B, C, g_i, g_x, z0, z1, z2, ib, P[i, b], ff[i, b])
+                out[i, 3, a], out[i, 3, b] = ua, ub
+        else:
+            for i in range(n):
+                out[i, 0, a], out[i, 1, a], out[i, 2, a] = x0, x1, x2
+                ia, ua, x0, x1, x2 = _cl_step(A, B, C, g_i, g_x, x0, x1, x2, ia, P[i, a], ff[i, a])
+                out[i, 3, a] = ua
+        col += 2
     return out
 
 
