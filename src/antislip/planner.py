@@ -1281,9 +1281,7 @@ def _plan(cfg: Config, profiles: list | None = None) -> GaitPlan:
         "preview_gains_dare_residual": gains.dare_residual,
         "model": pl.model,
         "multibody_rounds": mb_rounds,
-        "zmp_three_mass_err_max_m": [
-            float(np.max(np.abs((zmp_3m - zmp_ref)[ss][:, i]))) for i in (0, 1)
-        ],
+        "zmp_three_mass_err_max_m": np.max(np.abs((zmp_3m - zmp_ref)[ss]), axis=0).tolist(),
         "mz_three_mass_ratio_max": float(np.max(np.abs(mz_3m[ss]) / tf_all[ss])),
         "swings": swing_info,
         "sole_gap_min_m": gap,
