@@ -496,3 +496,16 @@ def test_compiled_plan_equals_the_numpy_plan(robot, monkeypatch):
         np.testing.assert_allclose(getattr(got, k), getattr(ref, k), rtol=0.0, atol=COMPILED_TOL)
     for k in ("leg_extension_max", "zmp_three_mass_err_max_m", "knee_min_rad"):
         np.testing.assert_allclose(got.summary[k], ref.summary[k], rtol=0.0, atol=COMPILED_TOL)
+
+
+def test_the_rounds_yaw_moment_is_the_whole_body_moments_z_to_the_bit():
+    """The multibody rounds read only M_z about the support point (``_yaw_about``): the same
+    arithmetic as ``WholeBody.moment_about``'s cross product, so the same values."""
+    from antislip.multibody import whole_body
+    from antislip.planner import _support_point, _yaw_about
+
+    cfg = load_config(overrides={"gait.cycle": 0.7})
+    p = plan(cfg, case=1)
+    wb = whole_body(cfg, p.pelvis, p.q, p.dt)
+    o = _support_point(p.timeline, np.stack([p.ankle_left, p.ankle_right]))
+    assert np.array_equal(_yaw_about(wb, o), wb.moment_about(o)[:, 2])
