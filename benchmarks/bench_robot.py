@@ -116,9 +116,7 @@ class PlacoWalk:
         d = m.createData()
         pin.framesForwardKinematics(m, d, q)
         com = np.asarray(pin.centerOfMass(m, d, q))
-        root = next(
-            f.name for f in m.frames if f.parentJoint == 1 and f.type == pin.FrameType.BODY
-        )
+        root = next(f.name for f in m.frames if f.parentJoint == 1 and f.type == pin.FrameType.BODY)
         links = [("trunk", root, pin.SE3.Identity())]
         for side, ankle in (("left", p.ankle_left[0]), ("right", p.ankle_right[0])):
             below = pin.SE3(np.eye(3), np.array([ankle[0], ankle[1], 0.0]))  # on the floor
@@ -297,14 +295,10 @@ def main() -> None:
 
             ik = leg_ik_of(cfg.robot)
             ankles = {"left": p.ankle_left, "right": p.ankle_right}
-            t_ik = _median(
-                lambda ik=ik, p=p, a=ankles: ik.solve(p.t, p.pelvis, a), args.repeat
-            )
+            t_ik = _median(lambda ik=ik, p=p, a=ankles: ik.solve(p.t, p.pelvis, a), args.repeat)
             plans[name] = (cfg, p, t_plan)
         n = p.t.size
-        print(
-            f"{name:<8} {n:>8} {t_plan * 1e3:>9.1f} {t_plan / n * 1e6:>10.2f} {t_ik * 1e3:>8.1f}"
-        )
+        print(f"{name:<8} {n:>8} {t_plan * 1e3:>9.1f} {t_plan / n * 1e6:>10.2f} {t_ik * 1e3:>8.1f}")
     _placo_table(plans, args)
 
 

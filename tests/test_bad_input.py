@@ -48,9 +48,9 @@ def _bad_number(f: dataclasses.Field, integer: bool = False) -> st.SearchStrateg
     bad = [_WORDS, st.just(True), st.lists(st.integers(0, 3), min_size=1, max_size=3)]
     bad.append(st.sampled_from([math.nan, math.inf, -math.inf]))
     if rule in ("positive", "positive_int"):
-        bad.append(st.floats(-1e6, 0.0) if not integer else st.integers(-10**6, 0))
+        bad.append(st.floats(-1e6, 0.0) if not integer else st.integers(-(10**6), 0))
     if rule in ("nonneg", "nonneg_int"):
-        bad.append(st.floats(-1e6, -1e-9) if not integer else st.integers(-10**6, -1))
+        bad.append(st.floats(-1e6, -1e-9) if not integer else st.integers(-(10**6), -1))
     if rule == "fraction01":
         bad.append(st.one_of(st.floats(1.0001, 1e6), st.floats(-1e6, -1e-6)))
     if rule == "fraction_open":

@@ -179,8 +179,10 @@ def test_strategies_cycle_scan_writes_its_table_and_refuses_bad_cycles(tmp_path,
     assert "Each strategy at given cycles" in text and "refused: " in text
     assert "not simulated" in text and "fastest slip-free" not in text
     scan = json.loads((out / "strategies.json").read_text())["scan"]
-    assert [(r["strategy"], r["cycle_s"]) for r in scan][:2] == [("swing_shaping", 0.5),
-                                                                   ("swing_shaping", 0.8)]
+    assert [(r["strategy"], r["cycle_s"]) for r in scan][:2] == [
+        ("swing_shaping", 0.5),
+        ("swing_shaping", 0.8),
+    ]
     assert "plan_error" in scan[0] and scan[1]["plan_mz_ratio_max"] <= 1.0
     for bad in ("0,0.8", "fast"):
         capsys.readouterr()

@@ -367,8 +367,11 @@ def test_leg_ik_of_synthetic_legs_for_each_hip_order(order, offsets, tmp_path):
     path = tmp_path / f"{'_'.join(order)}_{offsets}.urdf"
     path.write_text(_biped_urdf(order, offsets))
     cfg = load_config(
-        overrides={"robot.description": str(path), "robot.feet.left": "l_foot",
-                   "robot.feet.right": "r_foot"}  # fmt: skip
+        overrides={
+            "robot.description": str(path),
+            "robot.feet.left": "l_foot",
+            "robot.feet.right": "r_foot",
+        }  # fmt: skip
     )
     assert robot_parameters(cfg.robot).joint_axes["left"] == (*order, "pitch", "pitch", "roll")
     ik = _ik(cfg)

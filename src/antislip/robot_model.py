@@ -1136,7 +1136,10 @@ class LegIK:
         self.data = m.createData()
         self.q_walk = np.concatenate(
             [q_walk[:7]]
-            + [[q_walk[full.joints[full.getJointId(m.names[j])].idx_q]] for j in range(2, m.njoints)]  # noqa: E501
+            + [
+                [q_walk[full.joints[full.getJointId(m.names[j])].idx_q]]
+                for j in range(2, m.njoints)
+            ]  # noqa: E501
         )
         # the reduced model's leg joints, by side, hip first
         self.joints = {s: [m.getJointId(n) for n in desc.legs[s]] for s in SIDES}
@@ -1299,9 +1302,7 @@ def leg_ik_of(robot) -> LegIK:
     return LegIK(robot)
 
 
-def link_motions(
-    robot, base: np.ndarray, q: np.ndarray, waist: np.ndarray | None = None
-) -> list:
+def link_motions(robot, base: np.ndarray, q: np.ndarray, waist: np.ndarray | None = None) -> list:
     """Every body of a described robot along a planned motion, for
     :func:`antislip.multibody.whole_body`: mass centre (N, 3) and orientation (N, 3, 3) per
     body of the model reduced to the base and the legs (the locked joints' bodies, arms and

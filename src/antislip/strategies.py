@@ -72,9 +72,9 @@ def _simulated(p) -> dict[str, Any]:
     row["max_abs_torque_nm"] = m.get("max_abs_torque_nm")
     row["max_abs_velocity_rad_s"] = m.get("max_abs_velocity_rad_s")
     row["waist_torque_saturation_frac"] = (m.get("torque_saturation_frac") or {}).get("waist_yaw")
-    row["slip_free"] = bool(m.get("completed")) and (
-        m.get("total_foot_yaw_slip_deg") or 0.0
-    ) <= SLIP_FREE_DEG
+    row["slip_free"] = (
+        bool(m.get("completed")) and (m.get("total_foot_yaw_slip_deg") or 0.0) <= SLIP_FREE_DEG
+    )
     return row
 
 
