@@ -126,7 +126,7 @@ def _grid_y(stage, x, v_up, x_up, x_dn, scale, flat, rf, n, dt, T):  # pragma: n
 @numba.njit(cache=True)
 def _bang_coast_bang_rows(
     a_up, a_dn, d, dt, unit, u, v_out, x_out, t1_out, tau_out, d_max, bisect=True
-):  # noqa: E501 # pragma: no cover
+):  # pragma: no cover - compiled
     """Switching times (t1, τ), held accelerations u (m, n), velocity and position v, x (m, n + 1)
     of m bang-coast-bang profiles travelling d (m,) on n intervals, and each row's bang-bang
     travel d_max (compiled).
