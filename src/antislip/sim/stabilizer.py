@@ -56,26 +56,36 @@ heading.
    the other foot carries ``liftoff_load_fraction`` of the measured weight: until then the
    plan's clock waits (at most ``liftoff_wait_max`` per lift-off).
 
-7. **Replanning and step adjustment** (``sim.step_adjustment``; off by default). The rest of
-   the walk is replanned from the estimated DCM ξ̂ (:func:`antislip.replanner.replan`, with the
-   plan's CoM position and the velocity that gives ξ̂: replanning from the estimated position
-   too would step the joint targets by the position error) when the DCM error is more than the
-   sole can take, ``step_ankle_share`` of the room between the ankle and the sole's edge (less
-   ``zmp_margin``, in the pendulum's units), divided by 1 + k_ξ/ω:
+7. **Replanning and step adjustment** (``sim.step_adjustment``; off by default). When the
+   estimated DCM error ξ̂ − ξ_ref is more than the sole can take, ``step_ankle_share`` of the
+   room between the ankle and the sole's edge (less ``zmp_margin``, in the pendulum's units),
+   divided by 1 + k_ξ/ω, the rest of the walk is replanned (:func:`antislip.replanner.replan`)
+   with a foothold moved:
    - mid-way through a double support, both feet on the floor (an estimate taken while a foot
-     bounces at its impact is not one to step on), moving the next swing's foothold; and at
-     the ``RECOVERY_STEPS`` touch-downs after a push whatever the error;
+     bounces at its impact is not one to step on), moving the next swing's foothold;
    - in single support, on the support foot alone, when the error has been over that share
      for ``PUSH_CONFIRM_S`` (a push), moving the foot in the air while it still moves forward.
-   The replan's ZMP offset is the DCM law of item 1 planned ahead, with the same k_ξ, clipped to
-   what the soles take (``clip_zmp``: the rest is left to the feedback). The foothold moves by
-   the error the ankle does not take, grown by e^{ωT} until that foot lands (capture-point step
-   adjustment, Englsberger et al. 2015; Khadiv et al. 2016), and every later foothold with it,
-   within ``step_change_max`` and the soles' clearance. When the yaw limit bounds the swing's
-   travel the foothold goes where the limit allows, unless that is against the capture step
-   (then the plan is kept); other refusals retry with half the step, a quarter, none. The
-   feed-forward and the ankle Jacobians are recomputed from the replanned sample to the
-   touch-down after next (the next replan, if any, comes first).
+   The foothold moves by the error the ankle does not take, grown by e^{ωT} until that foot
+   lands (capture-point step adjustment, Englsberger et al. 2015; Khadiv et al. 2016), and every
+   later foothold with it, within ``step_change_max`` and the soles' clearance. When the yaw
+   limit bounds the swing's travel the foothold goes where the limit allows, unless that is
+   against the capture step (then the plan is kept); other refusals retry with half the step,
+   a quarter, none. A replan that would move no foothold by more than ``STEP_MIN_M`` is not
+   made: the plan is kept and the feedback (items 1-5) takes the error.
+   The replanned reference starts from the plan's CoM position and a DCM that takes only the
+   part of the error its footholds capture, per axis: min(|δξ|, ξ_room + |Δ| e^{−ωT}) along
+   an axis whose foothold moves by Δ, none along the other; the rest of the error stays with
+   the feedback. (Replanning from the whole estimated DCM puts all of it into the reference's
+   CoM velocity, which the stiff joints then play: where the step cannot take that error (a
+   lateral push towards the swing foot's side, whose step the clearance bounds; the swing's
+   travel at the slip limit) the reference itself falls, where the plan's own reference and
+   the feedback recover. Measured on the push grid (``antislip pushes``) that replanning hurt
+   at the default gait: +x threshold 12 N·s against 24 for the feedback alone; a push then
+   also replanned the four touch-downs that followed whatever the error, which is dropped.)
+   The replan's ZMP offset is the DCM law of item 1 planned ahead, with the same k_ξ, clipped
+   to what the soles take (``clip_zmp``). The feed-forward and the ankle Jacobians are
+   recomputed from the replanned sample to the touch-down after next (the next replan, if
+   any, comes first).
 
 The rate of the corrections is not fed to the servos' damping: a step in them (at a
 touch-down, a re-anchoring) would become a torque spike of kv·Δq/dt.
@@ -105,9 +115,9 @@ __all__ = ["Stabilizer", "LOG_NAMES"]
 
 SWING_SETTLE_S = 0.03  # [s] time constant that clears a lifted foot's offsets
 REPLAN_GAP_S = 0.05  # [s] after a replan, the next one a push triggers waits at least this
-#: after a push, the touch-downs that replan whatever the DCM error (the walk settles on the
-#: replanned reference rather than on feedback alone)
-RECOVERY_STEPS = 4
+#: [m] a replan that moves no foothold by more than this is not made (item 7): the landing's
+#: own scatter (the feet land within millimetres of the plan), and the soles' 5 mm clearance
+STEP_MIN_M = 0.005
 PUSH_CONFIRM_S = 0.02  # [s] how long the DCM error must exceed the sole's share to be a push
 #: the stabilizer's own time series (``SimResult.controller``): name -> shape of one sample
 LOG_NAMES = {
@@ -260,7 +270,6 @@ class Stabilizer:
         self.last_replan = -(10**9)
         self.replan_gap = int(round(REPLAN_GAP_S / dt))
         self.confirm = max(int(round(PUSH_CONFIRM_S / dt)), 1)
-        self.recovering = 0  # touch-downs left that replan whatever the DCM error
         self.n_land = landing_samples(cfg.gait.landing_time, dt)
 
     # ------------------------------------------------------------------ helpers
@@ -286,28 +295,43 @@ class Stabilizer:
         cref, vref = np.array(self.com[j]), np.array(self.com_vel[j])
         dxi = xi - (cref + vref / om)
         swings = self.plan.timeline.swings
-        step = np.zeros(2)
-        nxt = swings[s] if s < len(swings) else None
-        if nxt is not None:
-            excess = dxi - np.clip(dxi, -self.xi_room, self.xi_room)
-            grow = math.exp(om * (nxt.k0 + nxt.n - j) * dt)
-            step = np.clip(excess * grow, -self.step_max, self.step_max)
-            step[1] = self._clear(nxt, step[1])
-        state = CoMState.from_dcm(self.plan, float(self.plan.t[j]), xi)
+        if s >= len(swings):
+            return  # no foothold left to move
+        nxt = swings[s]
+        excess = dxi - np.clip(dxi, -self.xi_room, self.xi_room)
+        grow = math.exp(om * (nxt.k0 + nxt.n - j) * dt)
+        step = np.clip(excess * grow, -self.step_max, self.step_max)
+        step[1] = self._clear(nxt, step[1])
+        if not np.any(np.abs(step) > STEP_MIN_M):
+            return  # no foothold moves: the plan is kept, the feedback takes the error
+        xi_ref = cref + vref / om
         res, why, d, tried = None, "", step.copy(), 0
         scales = [0.5, 0.25, 0.0]
         while res is None and tried < 6:
             tried += 1
-            fh = [nxt.p_to[:2] + d] if d.any() else None
+            if not np.any(np.abs(d) > STEP_MIN_M):
+                break  # cut down to no step: the plan is kept
+            # the replanned reference takes the DCM error its footholds capture (the ankle's
+            # share and the step shrunk back by e^{ωT}); the rest stays with the feedback
+            taken = np.where(
+                np.abs(d) > 0.0,
+                np.sign(dxi) * np.minimum(np.abs(dxi), self.xi_room + np.abs(d) / grow),
+                0.0,
+            )
+            state = CoMState.from_dcm(self.plan, float(self.plan.t[j]), xi_ref + taken)
             try:
                 res = replan_walk(
-                    self.plan, float(self.plan.t[j]), state, fh, None, self.k_dcm, clip_zmp=True
+                    self.plan,
+                    float(self.plan.t[j]),
+                    state,
+                    [nxt.p_to[:2] + d],
+                    None,
+                    self.k_dcm,
+                    clip_zmp=True,
                 )
                 step = d
             except AntislipError as exc:  # a limit refused it: adjust, or keep the plan
                 why = str(exc)
-                if nxt is None:
-                    break
                 if (
                     isinstance(exc, InfeasibleGait)
                     and "travel" in exc.limit
@@ -422,8 +446,7 @@ class Stabilizer:
             # more than the sole can take, or the steps that follow a push; both feet on the
             # floor (an estimate taken while a foot bounces is not one to step on)
             settled = contact[0] and contact[1]
-            if settled and (ex > 0 or ey > 0 or self.recovering > 0):
-                self.recovering = RECOVERY_STEPS if (ex > 0 or ey > 0) else self.recovering - 1
+            if settled and (ex > 0 or ey > 0):
                 self._replan(j, (cx, cy), (vx, vy), s_td + 1)
                 self.last_replan = j
         elif self.reference_of is not None and swing_of[0] + swing_of[1] >= -1:
@@ -443,7 +466,6 @@ class Stabilizer:
                 self._replan(j, (cx, cy), (vx, vy), s_air)
                 self.last_replan = j
                 self.over = 0
-                self.recovering = RECOVERY_STEPS
         else:
             self.over = 0
         if j >= self.ref_valid and self.reference_of is not None:
