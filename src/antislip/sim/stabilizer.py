@@ -73,15 +73,16 @@ heading.
    a quarter, none. A replan that would move no foothold by more than ``STEP_MIN_M`` is not
    made: the plan is kept and the feedback (items 1-5) takes the error.
    The replanned reference starts from the plan's CoM position and a DCM that takes only the
-   part of the error its footholds capture, per axis: min(|δξ|, ξ_room + |Δ| e^{−ωT}) along
-   an axis whose foothold moves by Δ, none along the other; the rest of the error stays with
-   the feedback. (Replanning from the whole estimated DCM puts all of it into the reference's
-   CoM velocity, which the stiff joints then play: where the step cannot take that error (a
-   lateral push towards the swing foot's side, whose step the clearance bounds; the swing's
-   travel at the slip limit) the reference itself falls, where the plan's own reference and
-   the feedback recover. Measured on the push grid (``antislip pushes``) that replanning hurt
-   at the default gait: +x threshold 12 N·s against 24 for the feedback alone; a push then
-   also replanned the four touch-downs that followed whatever the error, which is dropped.)
+   part of the error its moved foothold captures, per axis min(|δξ|, |Δ| e^{−ωT}) for a
+   foothold moved by Δ (none along an axis it does not move on); the rest, the ankle's share
+   included, stays with the feedback, which is already taking it. (Replanning from the whole
+   estimated DCM puts all of it into the reference's CoM velocity, which the stiff joints then
+   play: where the step cannot take that error (a lateral push towards the swing foot's side,
+   whose step the clearance bounds; a swing's travel at the slip limit) the reference itself
+   falls, where the plan's own reference and the feedback recover. On the push grid
+   (``antislip pushes``, default gait) that replanning, which also replanned the four
+   touch-downs after a push whatever the error, had a +x threshold of 12 N·s against 24 for
+   the feedback alone; this one 28.)
    The replan's ZMP offset is the DCM law of item 1 planned ahead, with the same k_ξ, clipped
    to what the soles take (``clip_zmp``). The feed-forward and the ankle Jacobians are
    recomputed from the replanned sample to the touch-down after next (the next replan, if
@@ -311,13 +312,10 @@ class Stabilizer:
             tried += 1
             if not np.any(np.abs(d) > STEP_MIN_M):
                 break  # cut down to no step: the plan is kept
-            # the replanned reference takes the DCM error its footholds capture (the ankle's
-            # share and the step shrunk back by e^{ωT}); the rest stays with the feedback
-            taken = np.where(
-                np.abs(d) > 0.0,
-                np.sign(dxi) * np.minimum(np.abs(dxi), self.xi_room + np.abs(d) / grow),
-                0.0,
-            )
+            # the replanned reference takes the DCM error its moved foothold captures (the
+            # step shrunk back by e^{ωT}); the rest, the ankle's share too, stays with the
+            # feedback
+            taken = np.sign(dxi) * np.minimum(np.abs(dxi), np.abs(d) / grow)
             state = CoMState.from_dcm(self.plan, float(self.plan.t[j]), xi_ref + taken)
             try:
                 res = replan_walk(
