@@ -63,14 +63,17 @@ def test_a_small_push_study_writes_its_tables(tmp_path):
     assert data["summary"] == summary and (tmp_path / "pushes.md").exists()
 
 
-# The README's push result: on the default robot at a 0.8 s cycle (yaw reserve in the swing),
-# a push to the left that the stabilizer alone does not survive and replanning with step
-# adjustment does, and a forward push both survive, with far less slip after the replanning
-# (docs/results/pushes_cycle08).
+# The push results (docs/results/pushes, docs/results/pushes_cycle08): a forward push on the
+# default gait and a push to the left at a 0.8 s cycle (yaw reserve in the swing) that the
+# stabilizer alone does not survive and replanning with step adjustment does; and a forward
+# push both survive at 0.8 s, with far less slip after the replanning.
 @pytest.mark.slow
-def test_step_adjustment_survives_a_push_the_stabilizer_alone_does_not():
-    cfg = load_config(overrides={"gait.cycle": 0.8})
-    rows, _ = push_study(cfg, None, axes=("+y",), impulses={"+y": (20.0,)}, workers=2)
+@pytest.mark.parametrize(
+    "cycle_s, axis, impulse_ns", [(None, "+x", 28.0), (0.8, "+y", 22.0)]
+)  # fmt: skip
+def test_step_adjustment_survives_a_push_the_stabilizer_alone_does_not(cycle_s, axis, impulse_ns):
+    cfg = load_config(overrides={"gait.cycle": cycle_s} if cycle_s else None)
+    rows, _ = push_study(cfg, None, axes=(axis,), impulses={axis: (impulse_ns,)}, workers=2)
     fate = {r["loop"]: r["survived"] for r in rows}
     assert fate == {"stabilizer alone": False, "replanning + step adjustment": True}
 

@@ -133,6 +133,56 @@ def test_late_foot_keeps_descending_until_it_touches(short_plan):
     assert dz.min() >= -cfg.sim.stabilizer.landing_depth_max
 
 
+def test_a_step_replans_only_the_dcm_error_its_foothold_captures():
+    """Item 7: a DCM error that would move the foothold by less than STEP_MIN_M replans
+    nothing; a larger one moves the next foothold, and the replanned reference takes only the
+    error that foothold captures, |Δ| e^{−ωT} (the rest stays with the feedback), not the whole
+    estimate. At a 0.8 s cycle (yaw reserve: the default gait's swing sits on the slip limit)."""
+    import math
+
+    from antislip.sim import contact
+    from antislip.sim.controllers import joint_reference
+    from antislip.sim.model import build_model
+    from antislip.sim.stabilizer import STEP_MIN_M, Stabilizer
+
+    cfg = load_config(overrides={"gait.steps": 2, "gait.cycle": 0.8, "sim.step_adjustment": True})
+    p, sim = plan(cfg, case=1), cfg.sim
+    nominal = build_model(cfg, mu=cfg.ground.mu_static)
+
+    def ref_of(part):
+        return joint_reference(
+            part, nominal, feedforward_mode=sim.feedforward,
+            compensate_pads=sim.compensate_pads, kp=sim.kp, kv=sim.kv,
+        )  # fmt: skip
+
+    sole = contact.hull_ccw(contact.sole_pad_layout(cfg.robot.sole, sim.pads_nx, sim.pads_ny)[0])
+    ref = ref_of(p)
+    j, s_td = min(Stabilizer(p, ref, None, cfg, p.t.size, sole, ref_of).replan_at.items())
+    nxt = p.timeline.swings[s_td + 1]
+    side = 1.0 if nxt.leg == 0 else -1.0  # outwards: no clearance bound
+    c, v = np.array(p.com[j, :2]), np.array(p.com_vel[j, :2])
+    for excess in (0.0002, 0.03):
+        st = Stabilizer(p, ref, None, cfg, p.t.size, sole, ref_of)
+        om = st.omega
+        grow = math.exp(om * (nxt.k0 + nxt.n - j) * p.dt)
+        err = st.xi_room[1] + excess
+        st._replan(j, tuple(c), tuple(v + om * np.array([0.0, side * err])), s_td + 1)
+        if excess * grow < STEP_MIN_M:
+            assert st.replans == [] and st.plan is p  # the plan is kept
+            continue
+        (r,) = st.replans
+        assert r["failed"] is None
+        d = r["step_m"][1]
+        assert d == pytest.approx(side * min(excess * grow, cfg.sim.stabilizer.step_change_max))
+        moved = st.plan.timeline.swings[s_td + 1].p_to[1] - nxt.p_to[1]
+        assert moved == pytest.approx(d, abs=1e-9)
+        xi_new = st.plan.com[j, 1] + st.plan.com_vel[j, 1] / om
+        xi_ref = p.com[j, 1] + p.com_vel[j, 1] / om
+        assert xi_new - xi_ref == pytest.approx(d / grow, abs=1e-9)
+        assert abs(d / grow) < 0.5 * err  # well short of the whole estimated error
+        assert st.plan.com[j, 1] == pytest.approx(p.com[j, 1], abs=1e-12)  # no position step
+
+
 # ----------------------------------------------------------------- slow: the headline results
 FAULTS_MUST_SURVIVE = (
     "push +x 40 N, 0.2 s",
