@@ -584,9 +584,12 @@ class SimConfig:
             (:func:`antislip.replanner.replan`) when its error is more than the sole can take
             (at a touch-down, or after a push in single support) and move the next foothold
             (capture-point step adjustment, :mod:`antislip.sim.stabilizer`). ``false``
-            (default): the stabilizer alone, on the plan as planned. Off by default because
-            it does not yet beat the stabilizer alone on the default gait, which sits on the
-            slip limit (README, "Push recovery"). Ignored in open loop.
+            (default): the stabilizer alone, on the plan as planned. It survives larger
+            forward pushes than the stabilizer alone on the default gait, and larger sideways
+            ones at a 0.8 s cycle, but it is off by default because it breaks walks the
+            stabilizer alone completes: Romeo's 1 s walk, Case 3 on the robustness grid
+            (README, "Push recovery"). A plan the replanner cannot replan (a turning walk, a
+            turning upper body) is refused. Ignored in open loop.
         push, floor_change, model_error, noise: faults, each off by default.
         stabilizer, estimator: their settings.
     """

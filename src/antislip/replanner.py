@@ -348,21 +348,31 @@ def _part(
     )
 
 
-def _refuse_turning(plan: GaitPlan) -> None:
-    """The corrections here are a straight walk's without a turning upper body: a turning plan
-    (or one whose waist turns) gets one named error."""
+def replan_refusal(plan: GaitPlan) -> ConfigError | None:
+    """Why :func:`replan` cannot replan ``plan`` (the named error it would raise), or None.
+
+    The corrections here are a straight walk's without a turning upper body: a turning plan
+    (or one whose waist turns) is refused."""
     if getattr(plan, "waist", None) is not None:
-        raise ConfigError(
+        return ConfigError(
             "planner.yaw_strategy",
             plan.config.planner.yaw_strategy,
             "replanning does not move the upper body yet (use swing_shaping to replan)",
         )
     if getattr(plan, "yaw", None) is not None:
-        raise ConfigError(
+        return ConfigError(
             "gait.turn_per_step",
             plan.config.gait.turn_per_step,
             "replanning supports straight walks only (a turning plan cannot be replanned yet)",
         )
+    return None
+
+
+def _refuse_turning(plan: GaitPlan) -> None:
+    """Raise :func:`replan_refusal`'s error, if any."""
+    err = replan_refusal(plan)
+    if err is not None:
+        raise err
 
 
 def _replan_walk_plain(

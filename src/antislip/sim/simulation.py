@@ -35,6 +35,7 @@ from ..io import write_json, write_npz
 from ..limits import sole_mean_radius
 from ..planner import GaitPlan
 from ..provenance import provenance
+from ..replanner import replan_refusal
 from . import contact
 from .controllers import OpenLoopPlayback, joint_reference
 from .estimator import LegKinematics, StateEstimator
@@ -206,8 +207,8 @@ def simulate(
 
     Raises:
         ValueError: ``plan.q`` (or ``plan.waist``) has the wrong shape or non-finite values, or
-            the plan's dt is not ``sim.timestep``. ConfigError: a plan that moves the waist with
-            ``sim.step_adjustment`` (the replanner keeps no waist track yet). A fall or a
+            the plan's dt is not ``sim.timestep``. ConfigError: ``sim.step_adjustment`` for a plan
+            the replanner cannot replan (a turning walk, a turning upper body). A fall or a
             MuJoCo instability never raises (see ``metrics``).
     """
     t_setup = time.perf_counter()
@@ -233,12 +234,15 @@ def simulate(
             sim.timestep,
             f"must equal the plan's sample period {dt:g} s (planner.dt; one plan sample a step)",
         )
-    if plan.waist is not None and sim.step_adjustment:
+    refusal = replan_refusal(plan) if sim.step_adjustment else None
+    if refusal is not None:
         raise ConfigError(
             "sim.step_adjustment",
             True,
-            "a plan that moves the waist (plan.waist) is not replanned yet; set it false",
+            f"this plan cannot be replanned ({refusal.key} {refusal.value}: "
+            f"{refusal.rule}); set it false",
         )
+    adjust = sim.control == "stabilized" and sim.step_adjustment
     mu_used = cfg.ground.mu_static if mu is None else float(mu)
     pads_used = sim.compensate_pads and sim.feedforward == "inverse_dynamics"
     nominal = build_model(cfg, mu=mu_used)
@@ -274,7 +278,9 @@ def simulate(
             contact_force_n=st.contact_force_n,
         )
 
-        ctrl = Stabilizer(plan, ref, est, cfg, n_max, sole_polygon, reference_of)
+        ctrl = Stabilizer(
+            plan, ref, est, cfg, n_max, sole_polygon, reference_of if adjust else None
+        )
     else:
         n_max = n_plan
         ctrl = OpenLoopPlayback(ref)
@@ -347,7 +353,7 @@ def simulate(
         )
         metrics["plan_waits"] = int(np.sum(np.diff(log["waiting"].astype(int)) == 1))
     replans = getattr(ctrl, "replans", None)
-    metrics["step_adjustment"] = bool(stabilized and sim.step_adjustment)
+    metrics["step_adjustment"] = adjust
     if replans is not None and metrics["step_adjustment"]:
         steps = np.array([r["step_m"] for r in replans if r["step_m"] is not None]).reshape(-1, 2)
         metrics["replans"] = len(replans)
