@@ -90,6 +90,10 @@ antislip cases --config examples/romeo.yaml --set gait.steps=2 --set gait.cycle=
 # gait (on the slip limit) and at a 0.8 s cycle (yaw reserve)
 antislip pushes --out "$R/pushes" --quiet
 antislip pushes --config docs/results/pushes_cycle08.yaml --out "$R/pushes_cycle08" --quiet
+# ... and with pushes of 0.2 s
+antislip pushes --duration 0.2 --out "$R/pushes_d02" --quiet
+antislip pushes --duration 0.2 --config docs/results/pushes_cycle08.yaml \
+  --out "$R/pushes_cycle08_d02" --quiet
 # the coupled friction limit: the pad sole's yaw breakaway under a tangential load
 antislip limit-surface --out "$R/limit_surface" --quiet
 antislip limit-surface --cop 0.06,0 --out "$R/limit_surface_cop" --quiet
