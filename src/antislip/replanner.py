@@ -94,7 +94,7 @@ from .swing import (
 from .three_mass import point_mass_yaw_moment, zmp_of_point_masses
 from .zmp import reference_zmp
 
-__all__ = ["CoMState", "Replanned", "replan", "replan_walk", "splice", "window"]
+__all__ = ["CoMState", "Replanned", "replan", "replan_refusal", "replan_walk", "splice", "window"]
 
 #: Default rate k at which the replan's ZMP offset returns the measured DCM error to the plan,
 #: 1/s (δξ decays as e^{−kt}; the offset starts at (1 + k/ω) δξ₀).
