@@ -436,3 +436,9 @@ def test_a_turning_plan_is_refused_by_name():
     k = p.timeline.swings[0].k0 + 10
     with pytest.raises(ConfigError, match="gait.turn_per_step"):
         replan(p, float(p.t[k]), CoMState(p.com[k, :2], p.com_vel[k, :2]))
+    # the same reason, without raising, for whoever must decide whether to replan (the
+    # stabilizer's step adjustment), and none for a straight walk
+    from antislip.replanner import replan_refusal
+
+    assert replan_refusal(p).key == "gait.turn_per_step"
+    assert replan_refusal(plan(load_config(None), 1)) is None
