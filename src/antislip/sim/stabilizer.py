@@ -441,8 +441,8 @@ class Stabilizer:
             s_td = self.replan_at.pop(j)
             ex = abs(cx - ccx0 + (vx - self.com_vel[j][0]) / self.omega) - self.xi_room[0]
             ey = abs(cy - ccy0 + (vy - self.com_vel[j][1]) / self.omega) - self.xi_room[1]
-            # more than the sole can take, or the steps that follow a push; both feet on the
-            # floor (an estimate taken while a foot bounces is not one to step on)
+            # more than the sole can take; both feet on the floor (an estimate taken while a
+            # foot bounces is not one to step on)
             settled = contact[0] and contact[1]
             if settled and (ex > 0 or ey > 0):
                 self._replan(j, (cx, cy), (vx, vy), s_td + 1)
