@@ -85,6 +85,8 @@ def bad_value(key: str) -> st.SearchStrategy:
         return st.one_of(_WORDS, st.integers(), st.just([1]))
     if rule == "bool":
         return st.one_of(st.integers(), _WORDS, st.floats(0.1, 9))
+    if rule == "bool_auto":  # true, false or "auto"
+        return st.one_of(st.integers(), _WORDS, st.floats(0.1, 9))  # _WORDS are never "auto"
     if rule == "schema":
         return st.one_of(st.integers(2, 99), _WORDS, st.just(0.5))
     if rule == "path":  # not a string, or a file that is not there

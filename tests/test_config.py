@@ -99,6 +99,7 @@ def test_roundtrip_of_resolved_config(tmp_path):
         ("sim.model_error.mass_scale", -2.0, "> 0"),
         ("sim.model_error.mass_scale", 50.0, "(0, 10]"),
         ("sim.latency_steps", 1.5, "whole number"),
+        ("sim.step_adjustment", "on", "true, false or auto"),
         ("sim.latency_steps", -1, ">= 0"),
         ("sim.noise.imu_rad", -0.1, ">= 0"),
         ("sim.noise.force_n", -5.0, ">= 0"),

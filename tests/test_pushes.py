@@ -63,17 +63,14 @@ def test_a_small_push_study_writes_its_tables(tmp_path):
     assert data["summary"] == summary and (tmp_path / "pushes.md").exists()
 
 
-# The push results (docs/results/pushes, docs/results/pushes_cycle08): a forward push on the
-# default gait and a push to the left at a 0.8 s cycle (yaw reserve in the swing) that the
-# stabilizer alone does not survive and replanning with step adjustment does; and a forward
-# push both survive at 0.8 s, with far less slip after the replanning.
+# The push results (docs/results/pushes): a forward push and a push to the left on the default
+# gait that the stabilizer alone does not survive and replanning with step adjustment does.
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "cycle_s, axis, impulse_ns", [(None, "+x", 28.0), (0.8, "+y", 22.0)]
-)  # fmt: skip
-def test_step_adjustment_survives_a_push_the_stabilizer_alone_does_not(cycle_s, axis, impulse_ns):
-    cfg = load_config(overrides={"gait.cycle": cycle_s} if cycle_s else None)
-    rows, _ = push_study(cfg, None, axes=(axis,), impulses={axis: (impulse_ns,)}, workers=2)
+@pytest.mark.parametrize("axis, impulse_ns", [("+x", 28.0), ("+y", 16.0)])
+def test_step_adjustment_survives_a_push_the_stabilizer_alone_does_not(axis, impulse_ns):
+    rows, _ = push_study(
+        load_config(), None, axes=(axis,), impulses={axis: (impulse_ns,)}, workers=2
+    )
     fate = {r["loop"]: r["survived"] for r in rows}
     assert fate == {"stabilizer alone": False, "replanning + step adjustment": True}
 

@@ -153,7 +153,7 @@ def test_the_readme_romeo_walks_ten_strides_at_a_1s_cycle():
 @pytest.mark.parametrize(
     ("fastest", "fall_s", "strides", "mz_ratio"),
     [
-        ("fastest_romeo", 5.19, 5, 1.68),
+        ("fastest_romeo", 4.82, 4, 1.44),  # step adjustment moves 3 steps (README)
         ("fastest_g1", 4.26, 5, 2.15),
         ("fastest_g1_multibody", 7.73, 8, 1.43),
     ],
@@ -195,7 +195,9 @@ def test_the_readme_zmp_compensation_on_romeo():
         m1 = simulate(plan(cfg, case=1)).metrics
         m2 = simulate(plan(cfg, case=2)).metrics
     assert not m1["fell"] and m1["strides_completed"] == 2
-    assert m1["total_foot_yaw_slip_deg"] == pytest.approx(1.62, abs=0.1)
+    # 1.62 with the stabilizer alone: step adjustment (the default) reads a false push here
+    # (README, "The four cases on Romeo") and moves two steps
+    assert m1["total_foot_yaw_slip_deg"] == pytest.approx(2.55, abs=0.1)
     assert m2["fell"] and m2["total_foot_yaw_slip_deg"] > 20.0
 
 

@@ -183,6 +183,60 @@ def test_a_step_replans_only_the_dcm_error_its_foothold_captures():
         assert st.plan.com[j, 1] == pytest.approx(p.com[j, 1], abs=1e-12)  # no position step
 
 
+def _stabilizer_of(p):
+    """The stabilizer ``simulate`` would build for plan p (no estimator: its thresholds only)."""
+    from antislip.sim import contact
+    from antislip.sim.controllers import joint_reference
+    from antislip.sim.model import build_model
+    from antislip.sim.stabilizer import Stabilizer
+
+    cfg, sim = p.config, p.config.sim
+    nominal = build_model(cfg, mu=cfg.ground.mu_static)
+    ref = joint_reference(p, nominal, feedforward_mode=sim.feedforward,
+                          compensate_pads=sim.compensate_pads, kp=sim.kp, kv=sim.kv)  # fmt: skip
+    sole = contact.hull_ccw(contact.sole_pad_layout(cfg.robot.sole, sim.pads_nx, sim.pads_ny)[0])
+    return Stabilizer(p, ref, None, cfg, p.t.size, sole, None)
+
+
+def test_only_a_push_starts_step_adjustment(short_plan):
+    """Item 7's trigger: the push residual (the change of the estimated DCM that the measured
+    ZMP does not explain) stays far below the sole's share on a walk nothing pushes, which then
+    makes no replan: with ``sim.step_adjustment: auto`` (the default) it is the stabilizer
+    alone's walk to the bit. A push to the left of 8 N·s crosses it within the push, and the
+    walk replans after it, never before."""
+    from antislip.faults import mid_walk_time
+
+    room = _stabilizer_of(short_plan).xi_room
+    auto = simulate(short_plan)
+    off = simulate(
+        dataclasses.replace(
+            short_plan, config=short_plan.config.with_overrides({"sim.step_adjustment": False})
+        )
+    )
+    assert short_plan.config.sim.step_adjustment == "auto"
+    assert auto.metrics["step_adjustment"] is True and auto.metrics["replans"] == 0
+    assert off.metrics["step_adjustment"] is False
+    np.testing.assert_array_equal(auto.controller["dcm_error"], off.controller["dcm_error"])
+    assert auto.metrics["total_foot_yaw_slip_deg"] == off.metrics["total_foot_yaw_slip_deg"]
+    quiet = np.max(np.abs(auto.controller["push_residual"]), axis=0)
+    assert np.all(quiet < 0.5 * room), (quiet, room)
+
+    t_push, dur = mid_walk_time(short_plan.config), 0.1
+    cfg = short_plan.config.with_overrides(
+        {"sim.push.force": [0.0, 8.0 / dur, 0.0], "sim.push.time": t_push,
+         "sim.push.duration": dur}
+    )  # fmt: skip
+    pushed = simulate(plan(cfg, case=1))
+    res = pushed.controller["push_residual"][:, 1]
+    t = np.arange(res.size) * short_plan.dt
+    over = t[np.abs(res) > room[1]]
+    assert over.size and t_push < over[0] < t_push + dur, (over[:1], t_push)
+    assert pushed.metrics["replans"] >= 1
+    j_first = round(pushed.metrics["replan_log"][0]["t_s"] / short_plan.dt)  # a plan sample
+    k_first = int(np.argmax(np.asarray(pushed.plan_index) >= j_first))  # its control step
+    assert k_first * short_plan.dt > over[0]
+
+
 # ----------------------------------------------------------------- slow: the headline results
 FAULTS_MUST_SURVIVE = (
     "push +x 40 N, 0.2 s",
@@ -265,5 +319,5 @@ def test_the_papers_effect_on_the_robustness_grid():
     )
     assert nominal["case3_over_case1_slip"] >= 2.0
     # the compensated cases always walk; the uncompensated quartic Case 4 may fall (stiff
-    # servos on the heavier robot: 2 of the 18 settings)
+    # servos: 5 of the 18 settings, 2 with the stabilizer alone; README, "Robustness grid")
     assert s["per_case"][1]["not_completed"] == 0 and s["per_case"][3]["not_completed"] == 0

@@ -297,9 +297,15 @@ def test_waist_waits_with_the_plan_clock(short_plan, models):
 
 
 def test_a_waist_motion_is_not_replanned(short_plan):
+    """``sim.step_adjustment: true`` refuses a plan whose upper body turns; ``auto`` (the
+    default) walks it with the stabilizer alone and says why."""
     from antislip.errors import ConfigError
 
     pw = with_waist(short_plan, AMPLITUDE)
-    pw = dataclasses.replace(pw, config=pw.config.with_overrides({"sim.step_adjustment": True}))
+    assert pw.config.sim.step_adjustment == "auto"
+    on = dataclasses.replace(pw, config=pw.config.with_overrides({"sim.step_adjustment": True}))
     with pytest.raises(ConfigError, match="step_adjustment"):
-        simulate(pw)
+        simulate(on)
+    m = simulate(pw).metrics
+    assert m["step_adjustment"] is False and "replans" not in m
+    assert "planner.yaw_strategy" in m["step_adjustment_off"]

@@ -580,16 +580,15 @@ class SimConfig:
         compensate_pads: with ``inverse_dynamics``, also lengthen each loaded leg by its sole
             pads' planned compression (contact deflection compensation).
         latency_steps: sensor-to-command delay, control steps (whole number).
-        step_adjustment: with the stabilizer, replan from the estimated DCM
+        step_adjustment: with the stabilizer, after a push (a change of the estimated DCM
+            that the measured ZMP does not explain), replan from the estimated DCM
             (:func:`antislip.replanner.replan`) when its error is more than the sole can take
-            (at a touch-down, or after a push in single support) and move the next foothold
-            (capture-point step adjustment, :mod:`antislip.sim.stabilizer`). ``false``
-            (default): the stabilizer alone, on the plan as planned. It survives larger
-            forward pushes than the stabilizer alone on the default gait, and larger sideways
-            ones at a 0.8 s cycle, but it is off by default because it breaks walks the
-            stabilizer alone completes: Romeo's 1 s walk, Case 3 on the robustness grid
-            (README, "Push recovery"). A plan the replanner cannot replan (a turning walk, a
-            turning upper body) is refused. Ignored in open loop.
+            and move the next footholds (capture-point step adjustment,
+            :mod:`antislip.sim.stabilizer`, item 7). ``auto`` (default): on where the
+            replanner can replan the plan, off for a turning walk or a turning upper body
+            (the run's metrics say which, and why). ``true``: on, and such a plan is refused.
+            ``false``: the stabilizer alone, on the plan as planned. A walk nothing pushes
+            makes no replan, so it is the stabilizer alone's to the bit. Ignored in open loop.
         push, floor_change, model_error, noise: faults, each off by default.
         stabilizer, estimator: their settings.
     """
@@ -614,7 +613,7 @@ class SimConfig:
     )
     compensate_pads: bool = _rule("bool", default=True)
     latency_steps: int = _rule("nonneg_int", default=0, hi=1000)
-    step_adjustment: bool = _rule("bool", default=False)
+    step_adjustment: bool | Literal["auto"] = _rule("bool_auto", default="auto")
     push: PushConfig = field(default_factory=PushConfig)
     floor_change: FloorChangeConfig = field(default_factory=FloorChangeConfig)
     model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)
@@ -873,6 +872,10 @@ def _check_rule(key: str, f: dataclasses.Field, v: Any) -> Any:
     if rule == "bool":
         if not isinstance(v, bool):
             raise ConfigError(key, v, "must be true or false")
+        return v
+    if rule == "bool_auto":
+        if not (isinstance(v, bool) or v == "auto"):
+            raise ConfigError(key, v, "must be true, false or auto")
         return v
     if rule == "cycle":
         if v == "min":
@@ -1144,7 +1147,7 @@ def _check_consistency(cfg: Config) -> None:
         raise ConfigError(
             "robot.waist.position_limit_rad", list(r.waist.position_limit_rad), "must contain 0"
         )
-    if ga.turn_per_step != 0 and cfg.sim.step_adjustment:
+    if ga.turn_per_step != 0 and cfg.sim.step_adjustment is True:
         raise ConfigError(
             "sim.step_adjustment",
             True,

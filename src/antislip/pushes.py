@@ -3,9 +3,10 @@ replanning and step adjustment (``sim.step_adjustment``).
 
 A push of ``duration`` on the trunk's mass centre, forward (+x) or to the left (+y), at mid-walk
 (a third into the middle swing, as :mod:`antislip.faults`), over a grid of impulses. Each push
-is simulated twice: the stabilizer alone on the plan as planned, and with the replanning at the
-touch-downs and after a push (the next foothold moved by the capture-point rule,
-:mod:`antislip.sim.stabilizer`). A run survives when it completes the walk without a fall.
+is simulated twice: the stabilizer alone on the plan as planned (``sim.step_adjustment:
+false``), and with the replanning that the push detector opens (``true``: the next footholds
+moved by the capture-point rule, :mod:`antislip.sim.stabilizer`, item 7). A run survives when
+it completes the walk without a fall.
 
 Survival is not monotone in the impulse (a walk is chaotic), so two numbers are reported per
 direction and loop: the **threshold** (the largest impulse of the grid below which every push

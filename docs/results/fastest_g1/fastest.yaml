@@ -151,7 +151,7 @@ sim:
   feedforward: inverse_dynamics
   compensate_pads: true
   latency_steps: 0
-  step_adjustment: false
+  step_adjustment: auto
   push:
     time: 0.0
     force:

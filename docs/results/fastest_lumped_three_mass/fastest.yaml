@@ -84,6 +84,16 @@ robot:
       ankle_roll:
       - -0.5
       - 0.5
+  waist_yaw: false
+  waist:
+    joint: null
+    position_limit_rad:
+    - -0.5
+    - 0.5
+    torque_limit_nm: 100.0
+    velocity_limit_rad_s: 6.0
+    upper_body_fraction: 0.8
+    upper_body_inertia: null
 gait:
   step_length: 0.5560567699794672
   step_width: 0.172
@@ -96,6 +106,8 @@ gait:
   closing_step: true
   landing_time: 0.04
   landing_clearance: 0.003
+  turn_per_step: 0.0
+  foot_clearance: 0.01
 ground:
   mu_static: 0.75
   mu_design: 0.5
@@ -114,6 +126,8 @@ planner:
   mb_iterations: 12
   mpend_iterations: 30
   mpend_tol: 0.001
+  friction_model: moment_only
+  yaw_strategy: swing_shaping
 sim:
   control: stabilized
   state: estimated
@@ -129,7 +143,7 @@ sim:
   feedforward: inverse_dynamics
   compensate_pads: true
   latency_steps: 0
-  step_adjustment: false
+  step_adjustment: auto
   push:
     time: 0.0
     force:

@@ -207,8 +207,9 @@ def simulate(
 
     Raises:
         ValueError: ``plan.q`` (or ``plan.waist``) has the wrong shape or non-finite values, or
-            the plan's dt is not ``sim.timestep``. ConfigError: ``sim.step_adjustment`` for a plan
-            the replanner cannot replan (a turning walk, a turning upper body). A fall or a
+            the plan's dt is not ``sim.timestep``. ConfigError: ``sim.step_adjustment: true`` for a
+            plan the replanner cannot replan (a turning walk, a turning upper body; ``auto``
+            turns it off there, and ``metrics["step_adjustment_off"]`` says why). A fall or a
             MuJoCo instability never raises (see ``metrics``).
     """
     t_setup = time.perf_counter()
@@ -234,15 +235,15 @@ def simulate(
             sim.timestep,
             f"must equal the plan's sample period {dt:g} s (planner.dt; one plan sample a step)",
         )
-    refusal = replan_refusal(plan) if sim.step_adjustment else None
-    if refusal is not None:
+    refusal = replan_refusal(plan) if sim.step_adjustment is not False else None
+    if refusal is not None and sim.step_adjustment is True:
         raise ConfigError(
             "sim.step_adjustment",
             True,
             f"this plan cannot be replanned ({refusal.key} {refusal.value}: "
-            f"{refusal.rule}); set it false",
+            f"{refusal.rule}); set it false or auto",
         )
-    adjust = sim.control == "stabilized" and sim.step_adjustment
+    adjust = sim.control == "stabilized" and sim.step_adjustment is not False and not refusal
     mu_used = cfg.ground.mu_static if mu is None else float(mu)
     pads_used = sim.compensate_pads and sim.feedforward == "inverse_dynamics"
     nominal = build_model(cfg, mu=mu_used)
@@ -354,6 +355,8 @@ def simulate(
         metrics["plan_waits"] = int(np.sum(np.diff(log["waiting"].astype(int)) == 1))
     replans = getattr(ctrl, "replans", None)
     metrics["step_adjustment"] = adjust
+    if refusal is not None and sim.control == "stabilized":  # auto, on a plan it cannot replan
+        metrics["step_adjustment_off"] = f"{refusal.key} {refusal.value}: {refusal.rule}"
     if replans is not None and metrics["step_adjustment"]:
         steps = np.array([r["step_m"] for r in replans if r["step_m"] is not None]).reshape(-1, 2)
         metrics["replans"] = len(replans)

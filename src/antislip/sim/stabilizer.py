@@ -56,33 +56,53 @@ heading.
    the other foot carries ``liftoff_load_fraction`` of the measured weight: until then the
    plan's clock waits (at most ``liftoff_wait_max`` per lift-off).
 
-7. **Replanning and step adjustment** (``sim.step_adjustment``; off by default). When the
-   estimated DCM error ξ̂ − ξ_ref is more than the sole can take, ``step_ankle_share`` of the
-   room between the ankle and the sole's edge (less ``zmp_margin``, in the pendulum's units),
-   divided by 1 + k_ξ/ω, the rest of the walk is replanned (:func:`antislip.replanner.replan`)
-   with a foothold moved:
-   - mid-way through a double support, both feet on the floor (an estimate taken while a foot
-     bounces at its impact is not one to step on), moving the next swing's foothold;
-   - in single support, on the support foot alone, when the error has been over that share
-     for ``PUSH_CONFIRM_S`` (a push), moving the foot in the air while it still moves forward.
-   The foothold moves by the error the ankle does not take, grown by e^{ωT} until that foot
-   lands (capture-point step adjustment, Englsberger et al. 2015; Khadiv et al. 2016), and every
-   later foothold with it, within ``step_change_max`` and the soles' clearance. When the yaw
-   limit bounds the swing's travel the foothold goes where the limit allows, unless that is
-   against the capture step (then the plan is kept); other refusals retry with half the step,
-   a quarter, none. A replan that would move no foothold by more than ``STEP_MIN_M`` is not
-   made: the plan is kept and the feedback (items 1-5) takes the error.
-   The replanned reference starts from the plan's CoM position and a DCM that takes only the
-   part of the error its moved foothold captures, per axis min(|δξ|, |Δ| e^{−ωT}) for a
-   foothold moved by Δ (none along an axis it does not move on); the rest, the ankle's share
-   included, stays with the feedback, which is already taking it. (Replanning from the whole
-   estimated DCM puts all of it into the reference's CoM velocity, which the stiff joints then
-   play: where the step cannot take that error (a lateral push towards the swing foot's side,
-   whose step the clearance bounds; a swing's travel at the slip limit) the reference itself
-   falls, where the plan's own reference and the feedback recover. On the push grid
-   (``antislip pushes``, default gait) that replanning, which also replanned the four
-   touch-downs after a push whatever the error, had a +x threshold of 12 N·s against 24 for
-   the feedback alone; this one 28.)
+7. **Push detection, replanning and step adjustment** (``sim.step_adjustment``; ``auto``, the
+   default: on where the replanner can replan the plan).
+   - *The push detector.* A push is what the measured ZMP does not explain. The LIPM with an
+     external force f on the pendulum mass is ξ̇ = ω(ξ − p_pend) + f/(m_pend ω), so the push
+     residual, plan frame,
+
+         r_k = (1 − dt/T_r) r_{k−1} + (ξ̂_k − ξ̂_{k−1}) − ω dt (ξ̂_k − p̂_pend,k),
+
+     gains J/(m_pend ω) while a push of impulse J acts (T_r = ``PUSH_LEAK_S``). The pendulum's
+     ZMP is read from the measured one: p̂_pend = p_pend,plan + (p_meas − p_model,plan) / (m_pend
+     / m), the legs following their plan (p_model: the ZMP of the planned motion, so an
+     uncompensated plan's swing is no push). r restarts at each re-anchoring and runs only once
+     the contacts have held ``PUSH_SETTLE_S``: at an impact, or a sole rocking onto its edge,
+     the measured ZMP jumps while the estimate settles (Case 2 reads 6 cm there after 30 ms,
+     1.5 cm after 60). A residual over the sole's share (below) on either axis is a push: it
+     opens the step adjustment for two steps, and the window goes on while the DCM error is
+     over that share. On the default gait's four cases and Romeo's 1 s walk the residual stays
+     under 1.9 cm (x) and 1.4 cm (y), against shares of 4.8 and 2.5 cm (Romeo 2.1 and 1.1 cm,
+     its residual under 0.7 cm); a walk nothing pushes makes no replan, and plays as the
+     stabilizer alone to the bit. (The DCM error alone is no trigger: Romeo's sits 1 cm to
+     the side at each mid double support, where its DCM lags the fast-moving reference by
+     ~15 ms, and Case 4 rocks on its sole edges; stepping on those made Romeo drift and fall
+     and Case 4 slip 23.7° instead of 2.7°.)
+   - *The triggers, once a push opened them.* When the estimated DCM error ξ̂ − ξ_ref is more
+     than the sole can take, ``step_ankle_share`` of the room between the ankle and the sole's
+     edge (less ``zmp_margin``, in the pendulum's units), divided by 1 + k_ξ/ω, the rest of the
+     walk is replanned (:func:`antislip.replanner.replan`) with a foothold moved:
+     mid-way through a double support, both feet on the floor (an estimate taken while a foot
+     bounces at its impact is not one to step on), moving the next swing's foothold; in single
+     support, on the support foot alone, when the error has been over that share for
+     ``PUSH_CONFIRM_S``, moving the foot in the air while it still moves forward.
+   - *The step.* The foothold moves by the error the ankle does not take, grown by e^{ωT} until
+     that foot lands (capture-point step adjustment, Englsberger et al. 2015; Khadiv et al.
+     2016), and every later foothold with it, within ``step_change_max`` and the soles'
+     clearance (``STEP_CLEARANCE_M``). When the yaw limit bounds the swing's travel the
+     foothold goes where the limit allows, unless that is against the capture step, or, for a
+     step sideways only, makes the step shorter or longer by more than the sole's share (then
+     the plan is kept); other refusals retry with half the step, a quarter, none. A replan
+     that would move no foothold by more than ``STEP_MIN_M`` is not made: the plan is kept
+     and the feedback (items 1-5) takes the error.
+   - *The replanned reference* starts from the plan's CoM position and a DCM that takes only
+     the part of the error its moved foothold captures, per axis min(|δξ|, |Δ| e^{−ωT}) for a
+     foothold moved by Δ (none along an axis it does not move on); the rest, the ankle's share
+     included, stays with the feedback, which is already taking it. (Replanning from the whole
+     estimated DCM puts all of it into the reference's CoM velocity, which the stiff joints
+     then play: where the step cannot take that error, the reference itself falls, where the
+     plan's own reference and the feedback recover.)
    The replan's ZMP offset is the DCM law of item 1 planned ahead, with the same k_ξ, clipped
    to what the soles take (``clip_zmp``). The feed-forward and the ankle Jacobians are
    recomputed from the replanned sample to the touch-down after next (the next replan, if
@@ -119,7 +139,16 @@ REPLAN_GAP_S = 0.05  # [s] after a replan, the next one a push triggers waits at
 #: [m] a replan that moves no foothold by more than this is not made (item 7): the landing's
 #: own scatter (the feet land within millimetres of the plan), and the soles' 5 mm clearance
 STEP_MIN_M = 0.005
-PUSH_CONFIRM_S = 0.02  # [s] how long the DCM error must exceed the sole's share to be a push
+#: [m] a moved foothold keeps its sole this far from the support sole's side
+STEP_CLEARANCE_M = 0.005
+#: [s] the push residual runs once the feet's contacts have held this long (an impact, a sole
+#: rocking onto its edge, is not a push: the measured ZMP jumps while the estimate settles)
+PUSH_SETTLE_S = 0.06
+#: [s] the push residual's leak: a push lasts a few tenths of a second, a model mismatch's
+#: residual is small and steady
+PUSH_LEAK_S = 0.2
+#: [s] after the push: how long the DCM error must exceed the sole's share to replan in the air
+PUSH_CONFIRM_S = 0.02
 #: the stabilizer's own time series (``SimResult.controller``): name -> shape of one sample
 LOG_NAMES = {
     "zmp_desired": (2,),
@@ -131,6 +160,7 @@ LOG_NAMES = {
     "com_estimated": (3,),
     "contact": (2,),
     "waiting": (),
+    "push_residual": (2,),
 }
 _LOG_SIZE = sum(int(np.prod(s)) for s in LOG_NAMES.values())
 
@@ -215,6 +245,8 @@ class Stabilizer:
         self.com = plan.com[:, :2].tolist()
         self.com_vel = plan.com_vel[:, :2].tolist()
         self.zmp_ref = plan.zmp_ref.tolist()
+        self.zmp_model = plan.zmp_model.tolist()
+        self.zmp_pend = plan.zmp_pend.tolist()
         self.ankle_xy = np.stack([plan.ankle_left[:, :2], plan.ankle_right[:, :2]])
         # the feet's planned yaw (a turning walk), (N, 2) rows; None on a straight walk
         self.foot_yaw = None if plan.yaw is None else plan.yaw[:, :2].tolist()
@@ -246,7 +278,7 @@ class Stabilizer:
         self._log = np.full((n_max, _LOG_SIZE), np.nan)
         # replanning at the touch-downs (item 7)
         self.plan = plan  # the walk as played, and planned ahead
-        self.reference_of = reference_of if cfg.sim.step_adjustment else None
+        self.reference_of = reference_of
         # mid-way through each double support: both feet carry, the estimate has settled
         n_mid = max(int(round(plan.timeline.t_ds / dt)) // 2, 1)
         self.replan_at = (
@@ -272,6 +304,17 @@ class Stabilizer:
         self.replan_gap = int(round(REPLAN_GAP_S / dt))
         self.confirm = max(int(round(PUSH_CONFIRM_S / dt)), 1)
         self.n_land = landing_samples(cfg.gait.landing_time, dt)
+        # the push detector (item 7)
+        self.push_res = [0.0, 0.0]  # the push residual r, plan frame, m
+        self.xi_prev: tuple[float, float] | None = None  # the last estimated DCM, plan frame
+        self.p_pend_meas = tuple(plan.zmp_pend[0])  # the pendulum ZMP read from the F/T, m
+        self.leak_push = dt / PUSH_LEAK_S
+        self.contact_prev = (True, True)
+        self.contact_held = 0  # control steps the contacts have held
+        self.settle_push = int(round(PUSH_SETTLE_S / dt))
+        self.push_until = -1  # step adjustment is open up to this plan sample
+        n_ds = int(round(plan.timeline.t_ds / dt))
+        self.push_window = 2 * (self.swings[0].n + n_ds) if self.swings else 0  # two steps
 
     # ------------------------------------------------------------------ helpers
     def _anchor(self, leg: int, p_world_ankle, R_world_foot: np.ndarray, j: int) -> None:
@@ -343,8 +386,10 @@ class Stabilizer:
                         - math.copysign(1e-3, exc.required - exc.available)
                     )
                     d[0] = float(np.clip(d[0], -self.step_max, self.step_max))
-                    if d[0] * step[0] < 0.0 or (step[0] == 0.0 and abs(d[0]) > 1e-3):
-                        break  # against the capture step: keep the plan (feedback alone)
+                    if d[0] * step[0] < 0.0 or (step[0] == 0.0 and abs(d[0]) > self.xi_room[0]):
+                        # against the capture step, or (a step sideways only) shorter or longer
+                        # by more than the ankle takes: keep the plan (feedback alone)
+                        break
                 elif scales:
                     d = step * scales.pop(0)
                     d[1] = self._clear(nxt, d[1])
@@ -364,15 +409,17 @@ class Stabilizer:
         self.com[j:] = p.com[j:, :2].tolist()
         self.com_vel[j:] = p.com_vel[j:, :2].tolist()
         self.zmp_ref[j:] = p.zmp_ref[j:].tolist()
+        self.zmp_model[j:] = p.zmp_model[j:].tolist()
+        self.zmp_pend[j:] = p.zmp_pend[j:].tolist()
         self.ankle_xy[:, j:] = np.stack([p.ankle_left[j:, :2], p.ankle_right[j:, :2]])
         self.ankle_acc[j:] = np.stack([p.ankle_acc_left[j:], p.ankle_acc_right[j:]], axis=1)
         self._reference_from(j)
 
     def _clear(self, sw, dy: float) -> float:
         """A lateral foothold change dy of swing sw, limited so its sole clears the support
-        sole by 5 mm."""
+        sole by ``STEP_CLEARANCE_M``."""
         side = 1.0 if sw.leg == 0 else -1.0  # the left foot lands left of its support
-        gap_min = self.sole_width + 0.005
+        gap_min = self.sole_width + STEP_CLEARANCE_M
         if side * (sw.p_to[1] + dy - sw.p_support[1]) < gap_min:
             return float(sw.p_support[1] + side * gap_min - sw.p_to[1])
         return float(dy)
@@ -427,6 +474,7 @@ class Stabilizer:
             else:
                 self.wait = 0
                 self._anchor(sup, est.p_world_ankle, est.R_world_foot, j)
+                self.xi_prev = None  # the plan frame moved: no difference across it
         # -- estimated pendulum CoM and its DCM error, in the plan frame
         tx, ty, cw, sw_ = self.W
         oc = (est.R_world_base @ self.o_com).tolist()
@@ -437,7 +485,13 @@ class Stabilizer:
         cx, cy = cw * (cwx - tx) + sw_ * (cwy - ty), -sw_ * (cwx - tx) + cw * (cwy - ty)
         vx, vy = cw * vwx + sw_ * vwy, -sw_ * vwx + cw * vwy
         ccx0, ccy0 = self.com[j]
-        if j in self.replan_at and not waiting:  # a planned touch-down: the next swing's foothold
+        if j < self.push_until and (
+            abs(cx - ccx0 + (vx - self.com_vel[j][0]) / self.omega) > self.xi_room[0]
+            or abs(cy - ccy0 + (vy - self.com_vel[j][1]) / self.omega) > self.xi_room[1]
+        ):
+            self.push_until = j + self.push_window  # not recovered yet: the window goes on
+        pushed = j < self.push_until  # after a push (the detector below): steps may move
+        if j in self.replan_at and pushed and not waiting:  # a touch-down: the next foothold
             s_td = self.replan_at.pop(j)
             ex = abs(cx - ccx0 + (vx - self.com_vel[j][0]) / self.omega) - self.xi_room[0]
             ey = abs(cy - ccy0 + (vy - self.com_vel[j][1]) / self.omega) - self.xi_room[1]
@@ -447,7 +501,7 @@ class Stabilizer:
             if settled and (ex > 0 or ey > 0):
                 self._replan(j, (cx, cy), (vx, vy), s_td + 1)
                 self.last_replan = j
-        elif self.reference_of is not None and swing_of[0] + swing_of[1] >= -1:
+        elif pushed and self.reference_of is not None and swing_of[0] + swing_of[1] >= -1:
             # single support: a DCM error more than the sole can take for PUSH_CONFIRM_S is a
             # push: the foot in the air moves (while it still moves forward)
             s_air = max(swing_of)
@@ -518,6 +572,31 @@ class Stabilizer:
             pmy = sum(fz[i] * (a[i][1] + cop_m[i][1]) for i in stance if fz[i] > 0.0)
             dcd[0] += self.a_com * (pmx / f_s - pdx) * dt
             dcd[1] += self.a_com * (pmy / f_s - pdy) * dt
+            # the pendulum's ZMP, read from the measured one (the legs follow their plan)
+            zmx, zmy = self.zmp_model[j]
+            zpx, zpy = self.zmp_pend[j]
+            self.p_pend_meas = (
+                zpx + (pmx / f_s - zmx) / self.m_ratio,
+                zpy + (pmy / f_s - zmy) / self.m_ratio,
+            )
+        # -- push detector: r ← (1 − dt/T_r) r + Δξ̂ − ω dt (ξ̂ − p̂_pend), once contacts held
+        held = (bool(contact[0]), bool(contact[1]))
+        if held != self.contact_prev:
+            self.contact_prev, self.contact_held = held, 0
+        else:
+            self.contact_held += 1
+        r = self.push_res
+        xhx, xhy = cx + vx / self.omega, cy + vy / self.omega
+        xp = self.xi_prev
+        if self.contact_held < self.settle_push or f_s <= 0.0:
+            r[0] = r[1] = 0.0
+        elif xp is not None:
+            lk = 1.0 - self.leak_push
+            r[0] = lk * r[0] + (xhx - xp[0]) - self.omega * dt * (xhx - self.p_pend_meas[0])
+            r[1] = lk * r[1] + (xhy - xp[1]) - self.omega * dt * (xhy - self.p_pend_meas[1])
+            if abs(r[0]) > self.xi_room[0] or abs(r[1]) > self.xi_room[1]:
+                self.push_until = j + self.push_window  # a push: step adjustment opens
+        self.xi_prev = (xhx, xhy)
         for c in (0, 1):
             dc[c] += dcd[c] * dt
             if abs(dc[c]) > self.dc_max:
@@ -576,7 +655,7 @@ class Stabilizer:
             self._log[self.k] = (
                 zdx, zdy, dxi_x, dxi_y, dcx, dcy, dc[0], dc[1], dz[0], dz[1],
                 dth[0][0], dth[0][1], dth[1][0], dth[1][1], cwx, cwy, cwz,
-                float(contact[0]), float(contact[1]), float(waiting),
+                float(contact[0]), float(contact[1]), float(waiting), r[0], r[1],
             )  # fmt: skip
         self.k += 1
         self._played = j

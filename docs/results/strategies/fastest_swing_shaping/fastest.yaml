@@ -86,12 +86,14 @@ robot:
       - 0.5
   waist_yaw: true
   waist:
+    joint: null
     position_limit_rad:
     - -0.5
     - 0.5
     torque_limit_nm: 100.0
     velocity_limit_rad_s: 6.0
     upper_body_fraction: 0.8
+    upper_body_inertia: null
 gait:
   step_length: 0.5560567699794672
   step_width: 0.172
@@ -141,7 +143,7 @@ sim:
   feedforward: inverse_dynamics
   compensate_pads: true
   latency_steps: 0
-  step_adjustment: false
+  step_adjustment: auto
   push:
     time: 0.0
     force:
