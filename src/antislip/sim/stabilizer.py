@@ -485,16 +485,14 @@ class Stabilizer:
         cx, cy = cw * (cwx - tx) + sw_ * (cwy - ty), -sw_ * (cwx - tx) + cw * (cwy - ty)
         vx, vy = cw * vwx + sw_ * vwy, -sw_ * vwx + cw * vwy
         ccx0, ccy0 = self.com[j]
-        if j < self.push_until and (
-            abs(cx - ccx0 + (vx - self.com_vel[j][0]) / self.omega) > self.xi_room[0]
-            or abs(cy - ccy0 + (vy - self.com_vel[j][1]) / self.omega) > self.xi_room[1]
-        ):
+        # the DCM error over the sole's share, per axis (> 0: more than the sole can take)
+        ex = abs(cx - ccx0 + (vx - self.com_vel[j][0]) / self.omega) - self.xi_room[0]
+        ey = abs(cy - ccy0 + (vy - self.com_vel[j][1]) / self.omega) - self.xi_room[1]
+        if j < self.push_until and (ex > 0 or ey > 0):
             self.push_until = j + self.push_window  # not recovered yet: the window goes on
         pushed = j < self.push_until  # after a push (the detector below): steps may move
         if j in self.replan_at and pushed and not waiting:  # a touch-down: the next foothold
             s_td = self.replan_at.pop(j)
-            ex = abs(cx - ccx0 + (vx - self.com_vel[j][0]) / self.omega) - self.xi_room[0]
-            ey = abs(cy - ccy0 + (vy - self.com_vel[j][1]) / self.omega) - self.xi_room[1]
             # more than the sole can take; both feet on the floor (an estimate taken while a
             # foot bounces is not one to step on)
             settled = contact[0] and contact[1]
@@ -506,8 +504,6 @@ class Stabilizer:
             # push: the foot in the air moves (while it still moves forward)
             s_air = max(swing_of)
             sw_air = self.swings[s_air]
-            ex = abs(cx - ccx0 + (vx - self.com_vel[j][0]) / self.omega) - self.xi_room[0]
-            ey = abs(cy - ccy0 + (vy - self.com_vel[j][1]) / self.omega) - self.xi_room[1]
             clean = contact[1 - sw_air.leg] and not contact[sw_air.leg]  # on one foot only
             self.over = self.over + 1 if (clean and (ex > 0 or ey > 0)) else 0
             if (
