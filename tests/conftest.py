@@ -2,6 +2,10 @@
 
 import os
 
+import pytest
+
+pytest_plugins = ["pytester"]
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -25,3 +29,32 @@ def planned_reference(steps: int):
         kv=cfg.sim.kv,
     )
     return cfg, p, nominal, ref
+
+
+def _under_ci() -> bool:
+    """CI sets ``CI`` (``.ci/run`` exports ``CI=1``; the runner's own is ``CI=true``)."""
+    return os.environ.get("CI", "").strip().lower() not in {"", "0", "false", "no"}
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Under CI a skip is a failure: a test that would skip for want of a GL backend, a
+    browser or an optional package means ``.ci/run`` failed to install it, and must not pass
+    unseen. Outside CI skips stay skips."""
+    outcome = yield
+    report = outcome.get_result()
+    if _under_ci() and report.skipped and not hasattr(report, "wasxfail"):
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else report.longrepr
+        report.outcome = "failed"
+        report.longrepr = f"skipped under CI (CI is set), which fails: {reason}"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    """The same for a module that skips whole at collection (``pytest.importorskip``)."""
+    outcome = yield
+    report = outcome.get_result()
+    if _under_ci() and report.skipped:
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else report.longrepr
+        report.outcome = "failed"
+        report.longrepr = f"skipped under CI (CI is set), which fails: {reason}"

@@ -266,3 +266,64 @@ def test_schema_version():
     assert load_config(overrides={"schema_version": SCHEMA_VERSION}) == load_config()
     with pytest.raises(ConfigError, match="schema"):
         load_config(overrides={"schema_version": SCHEMA_VERSION + 1})
+
+
+DUPLICATED = {
+    # file text, the key named, its two lines
+    "gait:\n  cycle: 0.7\ngait:\n  steps: 3\n": ("gait", 1, 3),
+    "gait:\n  steps: 3\n  steps: 4\n": ("gait.steps", 2, 3),
+    "sim:\n  push:\n    time: 1.0\n    force: [1, 0, 0]\n    force: [2, 0, 0]\n": (
+        "sim.push.force",
+        4,
+        5,
+    ),
+}
+
+
+@pytest.mark.parametrize("text", list(DUPLICATED))
+def test_a_key_said_twice_is_refused_with_both_lines(tmp_path, text, capsys):
+    """YAML forbids a key twice in one mapping; PyYAML would keep the later silently. Every
+    YAML the project reads (configs, stored ``fastest.yaml``, sweep grids, ``--set`` values)
+    refuses it, naming the key's dotted path and both lines, in one line with exit 2."""
+    from antislip.cli import main
+
+    key, first, second = DUPLICATED[text]
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as exc:
+        load_config(path)
+    assert exc.value.key == key
+    assert f"lines {first} and {second}" in str(exc.value)
+    assert main(["config", "--show", "--config", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0] and f"lines {first} and {second}" in err[0], err
+
+
+def test_a_key_said_twice_in_a_set_value_or_a_grid_is_refused(tmp_path, capsys):
+    from antislip.cli import main
+    from antislip.sweep import load_grid
+
+    with pytest.raises(ConfigError, match="lines 1 and 1") as exc:
+        parse_set_option("sim.push={time: 1, time: 2}")
+    assert exc.value.key == "sim.push.time"
+    grid = tmp_path / "g.yaml"
+    grid.write_text("grid:\n  gait.cycle: [0.6, 0.7]\ngrid:\n  gait.steps: [2]\n")
+    with pytest.raises(ConfigError, match="lines 1 and 3") as exc:
+        load_grid(grid)
+    assert exc.value.key == "grid"
+    assert main(["sweep", str(grid), "--out", str(tmp_path / "o")]) == 2
+    assert "grid" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_merge_keys_and_equal_keys_in_other_mappings_are_not_duplicates(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text(
+        "base: &b {steps: 3}\ngait:\n  <<: *b\n  steps: 4\nsim:\n  push: {time: 1.0}\n"
+        "  floor_change: {time: 2.0}\n"
+    )
+    from antislip.config import read_yaml
+
+    data = read_yaml(path.read_text())
+    assert data["gait"] == {"steps": 4}
+    assert data["sim"]["push"]["time"] == 1.0 and data["sim"]["floor_change"]["time"] == 2.0

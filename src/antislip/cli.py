@@ -514,11 +514,16 @@ def cmd_demo(args: argparse.Namespace) -> int:
     cb2, close = _stage_bars(True)
     try:
         runs, robust = run_cases(cfg, out / "cases", controls=("stabilized", "open_loop"),
-                                 video=False, robust=False, progress=cb2)  # fmt: skip
+                                 video=False, robust=False, friction_curve=False,
+                                 progress=cb2)  # fmt: skip
     finally:
         close()
     print(cases_markdown([r.row for r in runs], robust), end="")
     print(f"outputs in {out}/ (plan-case1, sim-case1, cases)")
+    print(
+        "slip against floor friction (48 walks) and the robustness grid: "
+        "antislip cases --out DIR --robustness"
+    )
     return 0
 
 

@@ -416,6 +416,11 @@ class PlannerConfig:
             ``counter_rotation`` (the classical answer: the upper body turns against the swing
             leg, with the quartic swing) or ``both`` (the upper body first, the friction swing
             for the rest). The last two need ``robot.waist_yaw`` and set ``gait.swing_x``.
+        pelvis_offset_m: a shift of the planned pelvis in x (world frame) before the leg IK, m;
+            0 in every result. It exists to measure a stored number's spread: a few nanometres
+            change the joint references by rounding's order, and a chaotic simulation or a local
+            optimiser turns that into the spread that its pin must allow
+            (``benchmarks/spread.py``).
     """
 
     dt: float = _rule("positive", default=0.001, lo=0.0001, hi=0.01, unit='s')
@@ -440,6 +445,7 @@ class PlannerConfig:
     yaw_strategy: Literal["swing_shaping", "counter_rotation", "both"] = _rule(
         "choice", default="swing_shaping", choices=("swing_shaping", "counter_rotation", "both")
     )
+    pelvis_offset_m: float = _rule("number", default=0.0, lo=-1e-3, hi=1e-3, unit='m')
 
 
 @dataclass(frozen=True)
@@ -726,9 +732,68 @@ def read_text_file(path: str | Path, key: str) -> str:
         ) from None
 
 
+class DuplicateKeyError(yaml.YAMLError):
+    """A mapping gives one key twice. YAML forbids it, but PyYAML keeps the later value without
+    a word, so a second ``gait:`` block would silently replace the first.
+
+    Attributes:
+        key: Dotted path of the key, e.g. ``"gait"`` or ``"sim.push.force"``.
+        first_line, second_line: 1-based lines of its two occurrences.
+    """
+
+    def __init__(self, key: str, first_line: int, second_line: int) -> None:
+        self.key = key
+        self.first_line = first_line
+        self.second_line = second_line
+        super().__init__(f"{key}: given twice (lines {first_line} and {second_line})")
+
+    def as_config_error(self, source: str) -> ConfigError:
+        """The one-line error on this key for a file (or ``--set`` value) ``source``."""
+        return ConfigError(
+            self.key,
+            source,
+            f"key given twice (lines {self.first_line} and {self.second_line}); "
+            "say it once",
+        )
+
+
+def _check_unique_keys(node: yaml.Node, path: str) -> None:
+    """Raise :class:`DuplicateKeyError` for the first key said twice in any mapping under
+    ``node`` (merge keys ``<<`` excepted: overriding merged values is what they are for)."""
+    if isinstance(node, yaml.MappingNode):
+        seen: dict[Any, int] = {}
+        for key_node, value_node in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = key_node.value if isinstance(key_node, yaml.ScalarNode) else id(key_node)
+            name = f"{path}.{key}" if path else str(key)
+            line = key_node.start_mark.line + 1
+            if key in seen:
+                raise DuplicateKeyError(name, seen[key], line)
+            seen[key] = line
+            _check_unique_keys(value_node, name)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _check_unique_keys(item, f"{path}[{i}]")
+
+
 def read_yaml(text: str) -> Any:
-    """Parse YAML text with :class:`_Loader` (configs, sweep grids, ``--set`` values)."""
-    return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
+    """Parse YAML text with :class:`_Loader` (configs, sweep grids, stored ``fastest.yaml``,
+    ``--set`` values).
+
+    Raises:
+        DuplicateKeyError: a key is given twice at any depth (a :class:`yaml.YAMLError`).
+        yaml.YAMLError: the text is not YAML.
+    """
+    loader = _Loader(text)  # noqa: S506 (a SafeLoader subclass)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_unique_keys(node, "")
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1221,6 +1286,8 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
         text = read_text_file(path, "--config")
         try:
             loaded = read_yaml(text)
+        except DuplicateKeyError as exc:
+            raise exc.as_config_error(str(path)) from None
         except yaml.YAMLError as exc:
             line = getattr(getattr(exc, "problem_mark", None), "line", None)
             where = f" (line {line + 1})" if line is not None else ""
@@ -1393,6 +1460,9 @@ def parse_set_option(item: str) -> tuple[str, Any]:
     key, raw = item.split("=", 1)
     try:
         value = read_yaml(raw) if raw.strip() else None
+    except DuplicateKeyError as exc:
+        exc.key = f"{key.strip()}.{exc.key}"
+        raise exc.as_config_error(raw) from None
     except yaml.YAMLError:
         value = raw
     if isinstance(value, str):

@@ -864,7 +864,12 @@ def _hip_and_joints(
 
     A described robot (``robot.description``): the base at the pendulum's mass centre plus its
     walking-posture offset, and :class:`antislip.robot_model.LegIK` for the legs; the pelvis
-    returned is the base."""
+    returned is the base.
+
+    ``planner.pelvis_offset_m`` shifts the pelvis (and so the joints) in x, not the CoM the ZMP
+    and the yaw moments were planned on: a perturbation below the plan's own accuracy."""
+    if cfg.planner.pelvis_offset_m:
+        com = com + np.array([cfg.planner.pelvis_offset_m, 0.0, 0.0])
     if cfg.robot.description is not None:
         from .robot_model import leg_ik_of
 

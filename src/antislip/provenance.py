@@ -1,8 +1,10 @@
-"""Where a result came from: the package version, the git commit, MuJoCo's version and the
-resolved config's hash, recorded in every output (``plan.json``, ``metrics.json``, case, fault
-and sweep rows).
+"""Where a result came from: the package version, the git commit, the versions of Python and of
+the libraries that shape a number (numpy, scipy, numba, pinocchio, MuJoCo) and the resolved
+config's hash, recorded in every output (``plan.json``, ``metrics.json``, case, fault and sweep
+rows). ``uv.lock`` fixes those versions for the stored results; a result whose versions differ
+from the lock's was made elsewhere.
 
-Pure standard library: MuJoCo's version is read from the installed distribution's metadata, so
+Pure standard library: the versions are read from the installed distributions' metadata, so
 planning still never imports MuJoCo.
 """
 
@@ -11,6 +13,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import platform
 import subprocess
 from importlib import metadata
 from pathlib import Path
@@ -18,7 +21,16 @@ from typing import Any
 
 from .config import SCHEMA_VERSION, Config, config_to_dict
 
-__all__ = ["provenance", "config_hash"]
+__all__ = ["provenance", "config_hash", "VERSIONED"]
+
+#: provenance field -> distribution: the libraries whose version shapes a stored number
+VERSIONED = {
+    "numpy_version": "numpy",
+    "scipy_version": "scipy",
+    "numba_version": "numba",
+    "pin_version": "pin",
+    "mujoco_version": "mujoco",
+}
 
 
 def config_hash(cfg: Config) -> str:
@@ -63,14 +75,15 @@ def _version(dist: str) -> str | None:
 
 def provenance(cfg: Config | None = None) -> dict[str, Any]:
     """The provenance record: ``antislip_version``, ``git_commit`` (``None`` when unknown),
-    ``mujoco_version`` (``None`` when not installed), ``schema_version`` and, with a config,
-    ``config_sha256``."""
+    ``python_version``, the versions in :data:`VERSIONED` (``None`` when not installed),
+    ``schema_version`` and, with a config, ``config_sha256``."""
     from . import __version__
 
     out: dict[str, Any] = {
         "antislip_version": __version__,
         "git_commit": _git_commit(),
-        "mujoco_version": _version("mujoco"),
+        "python_version": platform.python_version(),
+        **{field: _version(dist) for field, dist in VERSIONED.items()},
         "schema_version": SCHEMA_VERSION,
     }
     if cfg is not None:

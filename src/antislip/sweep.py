@@ -52,7 +52,7 @@ from typing import Any
 
 import yaml
 
-from .config import read_text_file, read_yaml
+from .config import DuplicateKeyError, read_text_file, read_yaml
 from .errors import ConfigError
 from .io import atomic_write
 from .sim.metrics import METRIC_KEYS
@@ -113,6 +113,8 @@ def load_grid(path: str | Path) -> dict[str, Any]:
     text = read_text_file(p, "GRID")
     try:
         g = read_yaml(text) or {}
+    except DuplicateKeyError as exc:
+        raise exc.as_config_error(str(path)) from None
     except yaml.YAMLError:
         raise ConfigError("GRID", str(path), "is not valid YAML") from None
     if not isinstance(g, dict):
