@@ -1,6 +1,8 @@
 """Test-session setup: headless offscreen rendering must be chosen before MuJoCo is imported."""
 
+import json
 import os
+from pathlib import Path
 
 import pytest
 
@@ -58,3 +60,15 @@ def pytest_make_collect_report(collector):
         reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else report.longrepr
         report.outcome = "failed"
         report.longrepr = f"skipped under CI (CI is set), which fails: {reason}"
+
+
+RESULTS = Path(__file__).parents[1] / "docs" / "results"
+
+
+def spread_pin(folder: str, field: str, file: str = "spread.json") -> tuple[float, float]:
+    """(stored value, tolerance) of a chaotic stored number: ``docs/results/<folder>/<file>``,
+    written by ``docs/results/spread.py``. The tolerance is 3x the largest deviation the same
+    computation showed with the plan's pelvis shifted by 1-5 nm, in the lock's environment and
+    in the newest versions' (its ``rule`` and ``values`` say so)."""
+    entry = json.loads((RESULTS / folder / file).read_text())["fields"][field]
+    return entry["stored"], entry["tolerance"]

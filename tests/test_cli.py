@@ -190,3 +190,20 @@ def test_strategies_cycle_scan_writes_its_table_and_refuses_bad_cycles(tmp_path,
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and "--cycles" in err
         assert not (tmp_path / bad).exists()
+
+
+def test_demo_plans_simulates_and_tabulates_the_four_cases(tmp_path, capsys):
+    """The main job: the Case 1 plan and walk and the four-case table in both loops; the
+    48-walk friction curve is left to ``antislip cases``, which its last line names."""
+    out = tmp_path / "demo"
+    argv = ["demo", "--out", str(out), "--set", "gait.steps=1", "--set", "planner.t_end_stand=0.3"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out.strip().splitlines()
+    assert (out / "plan-case1" / "plan.json").exists() and (out / "sim-case1" / "sim.npz").exists()
+    rows = json.loads((out / "cases" / "cases.json").read_text())["cases"]
+    assert [(r["case"], r["control"]) for r in rows] == [
+        (c, loop) for loop in ("stabilized", "open_loop") for c in (1, 2, 3, 4)
+    ]
+    assert not (out / "cases" / "slip_vs_friction.png").exists()
+    assert "slip_vs_friction" not in json.loads((out / "cases" / "cases.json").read_text())
+    assert printed[-1].startswith("slip against floor friction") and "antislip cases" in printed[-1]

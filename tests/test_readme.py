@@ -28,3 +28,20 @@ def test_every_command_the_readme_shows_exists():
     used = set(re.findall(r"`antislip ([\w-]+)", text))
     sub = build_parser()._subparsers._group_actions[0].choices  # noqa: SLF001
     assert used and used <= set(sub), used - set(sub)
+
+
+def test_ci_runs_the_readme_test_command_in_an_environment_of_its_own():
+    """``.ci/run`` installs from the lock into a venv inside the clone and runs the README's
+    test command there (pytest's exit 5, no test collected, fails it through ``set -e``)."""
+    root = Path(__file__).parents[1]
+    readme = (root / "README.md").read_text()
+    ci = (root / ".ci" / "run").read_text()
+    block = re.search(r"Tests, the command `.ci/run` calls.*?```bash\n(.*?)```", readme, re.S)
+    assert block, "the README names no test command"
+    command = block.group(1).strip()
+    assert command.startswith("uv run "), command
+    assert "set -euo pipefail" in ci
+    assert "uv sync --locked" in ci.replace('"$uv"', "uv")
+    assert 'UV_PROJECT_ENVIRONMENT="$PWD/.venv"' in ci
+    # the same pytest call, in the CI environment (first on PATH there)
+    assert command.removeprefix("uv run ") in ci.splitlines(), command

@@ -13,6 +13,8 @@ from hypothesis import strategies as st
 
 pytest.importorskip("pinocchio")
 
+from conftest import spread_pin  # noqa: E402
+
 from antislip import load_config  # noqa: E402
 from antislip.cli import main  # noqa: E402
 from antislip.robot_model import (  # noqa: E402
@@ -488,15 +490,19 @@ def test_the_readme_limits_of_each_robot(name, capsys):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_the_readme_fastest_gait_of_each_robot(name):
-    """The optimiser finds the stored fastest slip-free gait again (README table), with every
+    """The optimiser finds the stored fastest slip-free gait again (README table), within the
+    spread a local optimiser shows (``fastest_<robot>/spread.json``: 3x the largest change under
+    nm shifts of the plan's pelvis, in the lock's and the newest versions), with every
     constraint met; G1's is bound by yaw friction, Romeo's by a joint speed."""
     from antislip.fastest import fastest_gait
 
     stored = json.loads(
         (EXAMPLES.parent / "docs" / "results" / f"fastest_{name}" / "fastest.json").read_text()
     )
+    kmh, tol = spread_pin(f"fastest_{name}", "speed_kmh")
+    assert kmh == stored["speed_kmh"]  # the spread was measured on the stored result
     f = fastest_gait(load_config(EXAMPLES / ROBOTS[name][0]))
-    assert f.speed_kmh == pytest.approx(stored["speed_kmh"], rel=1e-6)
+    assert abs(f.speed_kmh - kmh) <= tol, (f.speed_kmh, kmh, tol)
     assert all(v >= -1e-9 for v in f.constraints.values()), f.constraints
     binding = {"g1": "yaw friction", "romeo": "joint_velocity"}[name]
     assert f.active[0].startswith(binding), f.active

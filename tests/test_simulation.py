@@ -13,6 +13,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import spread_pin
 
 from antislip.config import load_config
 from antislip.footsteps import DOUBLE
@@ -378,6 +379,9 @@ def test_the_readme_coupled_limit_walks_twenty_strides_slip_free():
         m = simulate(plan(cfg, case=1)).metrics
         assert not m["fell"] and m["strides_completed"] == 20, fm
         slip[fm] = m["total_foot_yaw_slip_deg"]
-    assert slip["moment_only"] == pytest.approx(0.008, abs=0.005)
-    assert slip["limit_surface"] == pytest.approx(0.015, abs=0.005)
+    for fm, value in slip.items():  # chaotic: within the measured spread
+        stored, tol = spread_pin(
+            "friction_model", f"{fm}_total_foot_yaw_slip_deg", "spread_20.json"
+        )
+        assert abs(value - stored) <= tol, (fm, value, stored, tol)
     assert max(slip.values()) <= 0.2

@@ -11,6 +11,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import spread_pin
 
 from antislip import load_config, plan
 from antislip.sim import simulate
@@ -118,9 +119,7 @@ def test_late_foot_keeps_descending_until_it_touches(short_plan):
     ref = joint_reference(
         p, build_model(cfg), feedforward_mode="none", compensate_pads=False, kp=4e4, kv=800
     )
-    st = Stabilizer(
-        p, ref, _StubEstimator(p, contact), cfg, p.t.size, covered_polygon(0.25, 0.15)
-    )
+    st = Stabilizer(p, ref, _StubEstimator(p, contact), cfg, p.t.size, covered_polygon(0.25, 0.15))
     for k in range(td + 200):
         st.command(k, None)
     dz = st.log()["foot_dz"][:, 1]
@@ -256,21 +255,24 @@ def fault_rows():
     return {r["fault"]: r for r in fault_study(load_config(), controls=("stabilized",), workers=2)}
 
 
-#: README, "Results: long walks and faults", the nominal row: 0.010° of total foot slip,
-#: 0.008° of trunk yaw, the CoP at least 53 mm inside the sole. Pinned at twice the measured
-#: values (the rule of tests/test_claims.py), well inside the issue's 0.2° and the paper's 0.36°.
-README_50_STRIDE = {"slip_deg": 0.010, "max_yaw_deg": 0.008, "cop_margin_m": 0.053}
+#: README, "Results: long walks and faults", the nominal row: the CoP more than 5 cm inside
+#: the sole in single support (a claim, not the chaotic digits).
+README_50_STRIDE_COP_MARGIN_M = 0.05
 
 
 @pytest.mark.slow
 def test_fifty_strides_at_the_landing_cycle_without_slip(fault_rows):
+    """The README's headline: 50 strides, total foot slip and trunk yaw at the stored values of
+    ``docs/results/faults`` within their measured spread (``faults/spread.json``), so well
+    inside the issue's 0.2° and the paper's 0.36°."""
     m = fault_rows["nominal"]
     assert m["completed"] and m["strides_completed"] == 50
     assert m["total_foot_yaw_slip_deg"] <= TOTAL_SLIP_MAX_DEG
     assert m["max_abs_yaw_deg"] <= PAPER_MAX_YAW_DEG
-    assert m["total_foot_yaw_slip_deg"] <= 2 * README_50_STRIDE["slip_deg"]
-    assert m["max_abs_yaw_deg"] <= 2 * README_50_STRIDE["max_yaw_deg"]
-    assert m["min_cop_edge_margin_m"] >= README_50_STRIDE["cop_margin_m"]
+    for field in ("total_foot_yaw_slip_deg", "max_abs_yaw_deg"):
+        stored, tol = spread_pin("faults", field)
+        assert abs(m[field] - stored) <= tol, (field, m[field], stored, tol)
+    assert m["min_cop_edge_margin_m"] >= README_50_STRIDE_COP_MARGIN_M
     assert m["min_cop_edge_margin_m"] > 0.0  # the CoP never reaches the sole's edge
     assert m["torque_saturation_max_frac"] < 0.01
 

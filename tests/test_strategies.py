@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import spread_pin
 
 from antislip import ConfigError, load_config
 from antislip.strategies import compare_strategies, inertia_for_speed, strategies_markdown
@@ -159,4 +160,5 @@ def test_the_fastest_gait_of_both():
 
     res = fastest_gait(CFG.with_overrides({"robot.waist_yaw": True,
                                            "planner.yaw_strategy": "both"}))  # fmt: skip
-    assert res.speed_kmh == pytest.approx(3.564, abs=0.005)
+    stored, tol = spread_pin("strategies/fastest_both", "speed_kmh")
+    assert abs(res.speed_kmh - stored) <= tol, (res.speed_kmh, stored, tol)

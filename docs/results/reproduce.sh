@@ -82,6 +82,9 @@ for robot in romeo g1; do
 done
 antislip simulate --config examples/romeo.yaml --set gait.steps=10 --set planner.model=multibody \
   --out "$R/sim_romeo_multibody_min" --quiet
+# Romeo's two strides at a 1 s cycle (tests/test_sim_described.py, a short stabilized walk)
+antislip simulate --config examples/romeo.yaml --set gait.steps=2 --set gait.cycle=1.0 \
+  --set planner.model=multibody --out "$R/sim_romeo_short" --quiet
 # the four cases on Romeo: 2 strides at a 1 s cycle, 0.1 m steps (the quartic swing of Cases
 # 3-4 needs the ankle pitch past its -0.52 rad stop at the example's 0.15 m)
 antislip cases --config examples/romeo.yaml --set gait.steps=2 --set gait.cycle=1.0 \
@@ -139,3 +142,6 @@ done
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"
+# sim.npz files are not kept in git (large): metrics.json is what the docs and tests read
+find "$R" -name sim.npz -delete
+# The spreads (spread.json) need a second environment: see docs/results/spread.py

@@ -31,6 +31,7 @@ import sys
 import warnings
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -99,19 +100,99 @@ def default_50(k: int) -> dict[str, Any]:
     return _walk_fields(_sim_metrics(load_config(overrides={"gait.steps": 50, **_offset(k)})))
 
 
-#: claim -> (folder under docs/results, the computation at offset k)
-CLAIMS: dict[str, tuple[str, Callable[[int], dict[str, Any]]]] = {
-    "fastest_romeo": ("fastest_romeo", fastest_robot("romeo")),
-    "fastest_g1": ("fastest_g1", fastest_robot("g1")),
-    "sim_romeo_slow": ("sim_romeo_slow", romeo_slow),
-    "cases_romeo_case1": ("cases_romeo", romeo_case1),
-    "faults_none_50": ("faults", default_50),
+def romeo_short(k: int) -> dict[str, Any]:
+    """Romeo, 2 strides at a 1 s cycle, multibody plan, stabilized (``sim_romeo_short``)."""
+    from antislip import load_config
+
+    over = {"gait.steps": 2, "gait.cycle": 1.0, "planner.model": "multibody", **_offset(k)}
+    return _walk_fields(_sim_metrics(load_config(EXAMPLES / "romeo.yaml", over)))
+
+
+def coupled_20(k: int) -> dict[str, Any]:
+    """Case 1 at its minimum cycle, 20 strides, stabilized, by each friction model
+    (``friction_model/metrics_*_20.json``)."""
+    from antislip import load_config
+
+    out: dict[str, Any] = {}
+    for fm in ("moment_only", "limit_surface"):
+        over = {"gait.steps": 20, "planner.friction_model": fm, **_offset(k)}
+        m = _sim_metrics(load_config(overrides=over))
+        out[f"{fm}_total_foot_yaw_slip_deg"] = m["total_foot_yaw_slip_deg"]
+    return out
+
+
+def strategies_fastest_both(k: int) -> dict[str, Any]:
+    """The optimiser with the waist, both yaw strategies (``strategies/fastest_both``)."""
+    from antislip import load_config
+    from antislip.fastest import fastest_gait
+
+    over = {"robot.waist_yaw": True, "planner.yaw_strategy": "both", **_offset(k)}
+    return {"speed_kmh": fastest_gait(load_config(overrides=over)).speed_kmh}
+
+
+def _json(rel: str) -> Any:
+    return json.loads((RESULTS / rel).read_text())
+
+
+def _case_row(rel: str, case: int, control: str = "stabilized") -> dict[str, Any]:
+    return next(r for r in _json(rel)["cases"] if r["case"] == case and r["control"] == control)
+
+
+def _fault_row(fault: str, control: str = "stabilized") -> dict[str, Any]:
+    rows = _json("faults/faults.json")["faults"]
+    return next(r for r in rows if r["fault"] == fault and r["control"] == control)
+
+
+def _friction_model(field: str) -> float:
+    fm = field.removesuffix("_total_foot_yaw_slip_deg")
+    return _json(f"friction_model/metrics_{fm}_20.json")["total_foot_yaw_slip_deg"]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A chaotic stored number: where its spread goes, how to recompute it at offset k, and
+    where the stored result holds it (``stored(field)``)."""
+
+    file: str
+    run: Callable[[int], dict[str, Any]]
+    stored: Callable[[str], Any]
+
+
+CLAIMS: dict[str, Claim] = {
+    "fastest_romeo": Claim(
+        "fastest_romeo/spread.json",
+        fastest_robot("romeo"),
+        lambda f: _json("fastest_romeo/fastest.json")[f],
+    ),
+    "fastest_g1": Claim(
+        "fastest_g1/spread.json", fastest_robot("g1"), lambda f: _json("fastest_g1/fastest.json")[f]
+    ),
+    "sim_romeo_slow": Claim(
+        "sim_romeo_slow/spread.json", romeo_slow, lambda f: _json("sim_romeo_slow/metrics.json")[f]
+    ),
+    "cases_romeo_case1": Claim(
+        "cases_romeo/spread_case1.json",
+        romeo_case1,
+        lambda f: _case_row("cases_romeo/cases.json", 1)[f],
+    ),
+    "faults_none_50": Claim("faults/spread.json", default_50, lambda f: _fault_row("nominal")[f]),
+    "sim_romeo_short": Claim(
+        "sim_romeo_short/spread.json",
+        romeo_short,
+        lambda f: _json("sim_romeo_short/metrics.json")[f],
+    ),
+    "friction_model_20": Claim("friction_model/spread_20.json", coupled_20, _friction_model),
+    "strategies_fastest_both": Claim(
+        "strategies/fastest_both/spread.json",
+        strategies_fastest_both,
+        lambda f: _json("strategies/fastest_both/fastest.json")[f],
+    ),
 }
 
 
 def _job(job: tuple[str, int]) -> tuple[str, int, dict[str, Any]]:
     name, k = job
-    return name, k, CLAIMS[name][1](k)
+    return name, k, CLAIMS[name].run(k)
 
 
 def measure(names: list[str], env: str, out: Path, workers: int) -> None:
@@ -136,34 +217,43 @@ def _deviation(values: list, ref: Any) -> float:
 
 
 def store(files: list[Path]) -> None:
-    runs = [json.loads(f.read_text()) for f in files]
-    lock = next(r for r in runs if r["env"] == "lock")
-    for name, fields in lock["values"].items():
-        folder = CLAIMS[name][0]
+    runs: dict[str, dict[str, Any]] = {}  # env -> {"provenance", "values": claim -> fields}
+    for f in files:
+        r = json.loads(f.read_text())
+        env = runs.setdefault(r["env"], {"provenance": r["provenance"], "values": {}})
+        env["values"].update(r["values"])
+    for name, fields in runs["lock"]["values"].items():
+        claim = CLAIMS[name]
+        rel = claim.file
         doc: dict[str, Any] = {
             "claim": name,
-            "what": CLAIMS[name][1].__doc__ or folder,
+            "what": " ".join((claim.run.__doc__ or rel).split()),
             "perturbation": f"planner.pelvis_offset_m = k * {STEP_M:g} m, k = {list(KS)}",
             "rule": f"tolerance = {FACTOR:g} x the largest deviation from the stored value "
             "(the lock's k = 0) over every k and environment",
-            "environments": {r["env"]: r["provenance"] for r in runs},
+            "command": "python docs/results/spread.py (its docstring)",
+            "environments": {e: r["provenance"] for e, r in runs.items()},
             "fields": {},
         }
         for field, vals in fields.items():
             ref = vals[0]
-            per_env = {r["env"]: r["values"][name][field] for r in runs if name in r["values"]}
+            if claim.stored(field) != ref:  # the lock's k = 0 reruns the stored result
+                raise SystemExit(
+                    f"{name}.{field}: {ref!r} at k = 0, {claim.stored(field)!r} "
+                    "stored: rerun reproduce.sh in the lock's environment first"
+                )
+            per_env = {e: r["values"][name][field] for e, r in runs.items() if name in r["values"]}
             dev = max(_deviation(v, ref) for v in per_env.values())
             entry: dict[str, Any] = {"stored": ref, "values": per_env}
-            if not isinstance(ref, bool):
-                entry.update(max_deviation=dev, tolerance=FACTOR * dev)
-            else:
+            if isinstance(ref, bool):
                 entry["always"] = dev == 0.0
+            else:
+                entry.update(max_deviation=dev, tolerance=FACTOR * dev)
             doc["fields"][field] = entry
-        path = RESULTS / folder / "spread.json"
-        if folder == "cases_romeo":
-            path = RESULTS / folder / "spread_case1.json"
+        path = RESULTS / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(doc, indent=1) + "\n")
-        print(f"wrote {path.relative_to(ROOT)}")
+        print(f"wrote {path.relative_to(ROOT)} (environments: {', '.join(per_env)})")
 
 
 def main(argv: list[str] | None = None) -> int:
