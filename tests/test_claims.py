@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import spread_pin
 
 import antislip
 
@@ -109,12 +110,12 @@ def _fastest_at_stored(job: tuple[str, dict[str, Any]]) -> dict[str, Any]:
 #: The rows whose optimiser this file reruns whole (see the module docstring).
 FULL_OPTIMISER = {"lumped_three_mass"}
 FASTEST_ROWS = {
-    "lumped_three_mass": ({}, 3.33, 0.104),
-    "lumped_multibody": ({"planner.model": "multibody"}, 3.10, 0.017),
+    "lumped_three_mass": ({}, 3.33, 0.102),
+    "lumped_multibody": ({"planner.model": "multibody"}, 3.10, 0.016),
     "distributed_multibody": (
         {"planner.model": "multibody", "robot.mass_distribution": "distributed"},
         2.48,
-        0.036,
+        0.031,
     ),
 }
 
@@ -183,7 +184,7 @@ def _four_cases(runs) -> dict[int, dict[str, Any]]:
 def test_four_cases_stabilized_order_as_in_the_readme(runs):
     """README, "Results: the paper's four cases" (6 strides, default 0.567 s, stabilized):
     every case walks all six strides; by total foot slip Case 1 (0.004°) < Case 3 (0.059°) <
-    Case 4 (2.692°) < Case 2 (4.140°), so Case 1 slips least and both compensated cases slip
+    Case 4 (2.713°) < Case 2 (4.140°), so Case 1 slips least and both compensated cases slip
     less than both uncompensated ones; by max |yaw| the paper's order 1 < 3 < 2 < 4 (0.01°,
     0.06°, 2.60°, 3.80°)."""
     m = _four_cases(runs)
@@ -207,16 +208,21 @@ def test_uncompensated_cases_rock_on_the_sole_edge(runs):
 # ----------------------------------------------------------------- (c) the fastest gaits
 @pytest.mark.parametrize("name", list(FASTEST_ROWS))
 def test_fastest_gait_row_is_reproduced_and_walks_without_slip(runs, name):
-    """The optimiser finds the README's speed again (to 0.1 % of the stored
-    ``fastest.json``, and to the README's two decimals; for the rows not in ``FULL_OPTIMISER``
-    its evaluation at the stored optimum gives that speed), yaw friction binds (the cycle is
+    """The optimiser finds the README's speed again (within its measured spread of the stored
+    ``fastest.json``, ``spread.json`` beside it, and to the README's two decimals; for the rows
+    not in ``FULL_OPTIMISER`` its evaluation at the stored optimum gives that speed), yaw
+    friction binds (the cycle is
     the slip-free minimum, the plan's |M_z| ≤ T_fcri), every constraint holds, and the gait
     walks all six strides stabilized with at most twice the README's total slip ("All walk
     every stride in both loops")."""
     _, readme_kmh, readme_slip = FASTEST_ROWS[name]
     stored = json.loads((RESULTS / f"fastest_{name}" / "fastest.json").read_text())
     r = runs[f"fastest {name}"].result()
-    assert r["speed_kmh"] == pytest.approx(stored["speed_kmh"], rel=1e-3)
+    if name in FULL_OPTIMISER:  # a local optimiser: within its measured spread
+        kmh, tol = spread_pin(f"fastest_{name}", "speed_kmh")
+        assert kmh == stored["speed_kmh"] and abs(r["speed_kmh"] - kmh) <= tol, (r, kmh, tol)
+    else:  # the optimiser's own evaluation at the stored optimum, rerun
+        assert r["speed_kmh"] == pytest.approx(stored["speed_kmh"], rel=1e-9)
     assert r["speed_kmh"] == pytest.approx(readme_kmh, abs=0.005)
     assert r["plan_speed_kmh"] == pytest.approx(r["speed_kmh"], rel=1e-6)
     assert r["binds"] and r["plan_mz_ratio_max"] <= 1.0, (r["cycle"], r["plan_mz_ratio_max"])

@@ -169,13 +169,27 @@ def test_the_readme_fastest_gaits_fall_in_simulation(fastest):
 
 
 @pytest.mark.slow
-def test_the_readme_romeo_multibody_fastest_gait_is_refused_over_ten_strides():
+def test_the_readme_romeo_multibody_fastest_gait_does_not_walk_ten_strides():
     """README, walking in the simulator: Romeo's fastest gait by the multibody model sits on the
-    yaw limit of the walk it was found on; planned over 10 strides it ends just over it."""
+    yaw limit of the walk it was found on; planned over 10 strides it ends on that limit too,
+    on one side or the other by rounding (refused just over it under earlier versions, just
+    inside under the lock's). Either way it does not walk: refused within 1e-4 of T_fcri, or
+    planned and then fallen within 10 strides with the sole's moment past μN r̄."""
+    from antislip.sim import simulate
+
     results = Path(__file__).parents[1] / "docs" / "results"
     cfg = load_config(results / "fastest_romeo_multibody" / "fastest.yaml")
-    with pytest.raises(InfeasibleGait, match="yaw friction, multibody model"):
-        plan(cfg.with_overrides({"gait.steps": 10}), case=1)
+    try:
+        p = plan(cfg.with_overrides({"gait.steps": 10}), case=1)
+    except InfeasibleGait as exc:
+        assert "yaw friction, multibody model" in str(exc)
+        assert exc.required <= exc.available * (1 + 1e-4), (exc.required, exc.available)
+        return
+    assert p.summary["mz_ratio_max"] <= 1.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = simulate(p).metrics
+    assert m["fell"] and m["strides_completed"] < 10 and m["max_mz_ratio"] > 1.0, m
 
 
 @pytest.mark.slow

@@ -121,6 +121,14 @@ def coupled_20(k: int) -> dict[str, Any]:
     return out
 
 
+def fastest_default(k: int) -> dict[str, Any]:
+    """The optimiser on the Table 1 robot (``fastest_lumped_three_mass``)."""
+    from antislip import load_config
+    from antislip.fastest import fastest_gait
+
+    return {"speed_kmh": fastest_gait(load_config(overrides=_offset(k))).speed_kmh}
+
+
 def strategies_fastest_both(k: int) -> dict[str, Any]:
     """The optimiser with the waist, both yaw strategies (``strategies/fastest_both``)."""
     from antislip import load_config
@@ -182,6 +190,11 @@ CLAIMS: dict[str, Claim] = {
         lambda f: _json("sim_romeo_short/metrics.json")[f],
     ),
     "friction_model_20": Claim("friction_model/spread_20.json", coupled_20, _friction_model),
+    "fastest_lumped_three_mass": Claim(
+        "fastest_lumped_three_mass/spread.json",
+        fastest_default,
+        lambda f: _json("fastest_lumped_three_mass/fastest.json")[f],
+    ),
     "strategies_fastest_both": Claim(
         "strategies/fastest_both/spread.json",
         strategies_fastest_both,

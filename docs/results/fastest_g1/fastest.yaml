@@ -103,12 +103,12 @@ robot:
     upper_body_fraction: 0.8
     upper_body_inertia: null
 gait:
-  step_length: 0.3579092692791642
+  step_length: 0.3579063861607685
   step_width: 0.13
   steps: 6
   cycle: 0.3863157894736842
   double_support_ratio: 0.05
-  step_height: 0.02678441767758455
+  step_height: 0.027204852992384503
   swing_x: friction
   zmp_compensation: true
   closing_step: true
@@ -136,6 +136,7 @@ planner:
   mpend_tol: 0.001
   friction_model: moment_only
   yaw_strategy: swing_shaping
+  pelvis_offset_m: 0.0
 sim:
   control: stabilized
   state: estimated

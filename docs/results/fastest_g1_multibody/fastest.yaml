@@ -103,12 +103,12 @@ robot:
     upper_body_fraction: 0.8
     upper_body_inertia: null
 gait:
-  step_length: 0.37999139835525064
+  step_length: 0.3798854377791954
   step_width: 0.13
   steps: 6
   cycle: 0.5652631578947369
   double_support_ratio: 0.05
-  step_height: 0.02142639288200008
+  step_height: 0.021764400093278118
   swing_x: friction
   zmp_compensation: true
   closing_step: true
@@ -136,6 +136,7 @@ planner:
   mpend_tol: 0.001
   friction_model: moment_only
   yaw_strategy: swing_shaping
+  pelvis_offset_m: 0.0
 sim:
   control: stabilized
   state: estimated

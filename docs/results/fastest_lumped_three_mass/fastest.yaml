@@ -95,12 +95,12 @@ robot:
     upper_body_fraction: 0.8
     upper_body_inertia: null
 gait:
-  step_length: 0.5560567699794672
+  step_length: 0.5560522947578161
   step_width: 0.172
   steps: 6
   cycle: 0.6010526315789475
   double_support_ratio: 0.05
-  step_height: 0.035254872671997436
+  step_height: 0.035502176401680255
   swing_x: friction
   zmp_compensation: true
   closing_step: true
@@ -128,6 +128,7 @@ planner:
   mpend_tol: 0.001
   friction_model: moment_only
   yaw_strategy: swing_shaping
+  pelvis_offset_m: 0.0
 sim:
   control: stabilized
   state: estimated

@@ -10,7 +10,7 @@ robot:
     trunk: 21.17377
     thigh: 5.49482
     shank_foot: 4.18298
-  com_height: 0.8094236455252543
+  com_height: 0.8094236455252541
   sole:
     length: 0.25
     width: 0.15
@@ -59,7 +59,7 @@ robot:
     trunk_com:
     - -0.005393446629912012
     - 0.0
-    - 0.2717302847284215
+    - 0.2717302847284213
     trunk_inertia:
     - 0.4411202083333334
     - 0.3925969854166667
@@ -121,12 +121,12 @@ robot:
     upper_body_fraction: 0.8
     upper_body_inertia: null
 gait:
-  step_length: 0.13994866921423468
+  step_length: 0.13996112284604573
   step_width: 0.192
   steps: 6
-  cycle: 0.49052631578947375
-  double_support_ratio: 0.05
-  step_height: 0.020012481987664595
+  cycle: 0.49158120632484376
+  double_support_ratio: 0.050004365522062146
+  step_height: 0.02
   swing_x: friction
   zmp_compensation: true
   closing_step: true
@@ -154,6 +154,7 @@ planner:
   mpend_tol: 0.001
   friction_model: moment_only
   yaw_strategy: swing_shaping
+  pelvis_offset_m: 0.0
 sim:
   control: stabilized
   state: estimated

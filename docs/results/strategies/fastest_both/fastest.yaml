@@ -95,12 +95,12 @@ robot:
     upper_body_fraction: 0.8
     upper_body_inertia: null
 gait:
-  step_length: 0.5429055119474778
+  step_length: 0.5429160370431323
   step_width: 0.172
   steps: 6
   cycle: 0.548421052631579
   double_support_ratio: 0.05
-  step_height: 0.03546191893964579
+  step_height: 0.03544173406888455
   swing_x: friction
   zmp_compensation: true
   closing_step: true
@@ -128,6 +128,7 @@ planner:
   mpend_tol: 0.001
   friction_model: moment_only
   yaw_strategy: both
+  pelvis_offset_m: 0.0
 sim:
   control: stabilized
   state: estimated

@@ -95,12 +95,12 @@ robot:
     upper_body_fraction: 0.8
     upper_body_inertia: null
 gait:
-  step_length: 0.5278094749036172
+  step_length: 0.5278521172419497
   step_width: 0.172
   steps: 6
   cycle: 0.6336842105263158
   double_support_ratio: 0.05
-  step_height: 0.043032282180580084
+  step_height: 0.04285021637561201
   swing_x: quartic
   zmp_compensation: true
   closing_step: true
@@ -128,6 +128,7 @@ planner:
   mpend_tol: 0.001
   friction_model: moment_only
   yaw_strategy: counter_rotation
+  pelvis_offset_m: 0.0
 sim:
   control: stabilized
   state: estimated
