@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates every file of docs/results/ (about 20 minutes on 2 cores). Usage:
+# Regenerates every file of docs/results/ but the spreads (about an hour on 2 cores). Usage:
 #   bash docs/results/reproduce.sh OUT_DIR     (then compare or copy OUT_DIR/* here)
 # Run it from the repository root (it uses examples/ and benchmarks/).
 set -euo pipefail
