@@ -420,7 +420,7 @@ class PlannerConfig:
             0 in every result. It exists to measure a stored number's spread: a few nanometres
             change the joint references by rounding's order, and a chaotic simulation or a local
             optimiser turns that into the spread that its pin must allow
-            (``benchmarks/spread.py``).
+            (``docs/results/spread.py``).
     """
 
     dt: float = _rule("positive", default=0.001, lo=0.0001, hi=0.01, unit='s')
