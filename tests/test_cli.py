@@ -63,6 +63,11 @@ def test_plan_writes_npz_json_and_plots(tmp_path, capsys):
         (["simulate", "--out", "X", "--set", "sim.model_error.mass_scale=0"], "must be > 0"),
         (["simulate", "--out", "X", "--set", "sim.noise.gyro_rad_s=-1"], "must be >= 0"),
         (["cases", "--out", "X", "--control", "closed"], "--control"),
+        (
+            ["simulate", "--out", "X", "--control", "wbc", "--set", "sim.actuation=position"],
+            "sim.actuation = 'position': must be torque",
+        ),
+        (["simulate", "--out", "X", "--set", "sim.actuation=torque"], "must be position"),
         (["faults", "--out", "X", "--strides", "0"], "--strides"),
     ],
 )

@@ -6,8 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 from conftest import planned_reference
+from hypothesis import given
+from hypothesis import strategies as st
 
-from antislip.sim.plant import Plant
+from antislip.sim.plant import Plant, torque_speed_bounds
 
 KNEE = 3  # left knee, in plan.joint_names order
 PUSH_IMPULSE_TOL = 0.05  # relative: momentum gained against F * T
@@ -112,3 +114,73 @@ def test_recorded_joint_speed_is_that_of_the_recorded_step(short):
     pl.step(ref.ctrl(0), 0)
     assert d.qvel[dof] != pytest.approx(1.5, abs=1e-6)  # the step changed it ...
     assert pl.recording().qd[0, KNEE] == 1.5  # ... the record holds the speed at t_0
+
+
+# ------------------------------------------------------------- torque drives (sim.actuation)
+@pytest.fixture(scope="module")
+def torque_plant_parts(short):
+    from antislip.sim.model import build_model
+
+    cfg0, p, _, ref = short
+    cfg = cfg0.with_overrides({"sim.control": "wbc"})
+    return cfg, p, build_model(cfg), ref
+
+
+def _torque_plant(parts, n=50):
+    cfg, p, nominal, ref = parts
+    pl = Plant(cfg, nominal, p.joint_names, n, cfg.ground.mu_static)
+    pl.reset(ref.q[0], p.pelvis[0], ref.lift0, np.zeros(12))
+    return pl
+
+
+def test_torque_drive_delivers_the_command_within_its_limits(torque_plant_parts):
+    pl = _torque_plant(torque_plant_parts)
+    assert pl.torque
+    rng = np.random.default_rng(3)
+    exact = 0
+    for k in range(20):
+        cmd = rng.uniform(-0.05, 0.05, 12) * pl.tau_max
+        v = pl.data.qvel[pl.dof].copy()
+        lo, hi = torque_speed_bounds(pl.tau_max, pl.v_max, v)
+        pl.step(cmd, 0)
+        got = pl.recording().actuator_force[k]
+        inside = (cmd >= lo) & (cmd <= hi)
+        np.testing.assert_array_equal(got[inside], cmd[inside])  # what was asked, to the bit
+        np.testing.assert_array_equal(got, np.clip(cmd, lo, hi))
+        exact += int(np.sum(inside))
+    assert exact >= 200  # most commands were within the drives' limits
+
+
+def test_torque_drive_gives_its_limit_at_the_limits(torque_plant_parts):
+    pl = _torque_plant(torque_plant_parts)
+    d = pl.data
+    d.qvel[pl.dof] = 0.5 * pl.v_max * np.tile([1.0, -1.0], 6)  # half speed, both signs
+    v = d.qvel[pl.dof].copy()
+    cmd = 3.0 * pl.tau_max * np.tile([1.0, -1.0], 6)  # asks beyond the effort, driving
+    pl.step(cmd, 0)
+    got = pl.recording().actuator_force[0]
+    # driving at half the speed limit: half the effort is left (the torque-speed line)
+    np.testing.assert_allclose(np.abs(got), 0.5 * pl.tau_max, rtol=1e-12)
+    assert np.all(np.sign(got) == np.sign(v))
+
+
+def test_torque_drive_brakes_with_its_full_effort(torque_plant_parts):
+    pl = _torque_plant(torque_plant_parts)
+    d = pl.data
+    d.qvel[pl.dof] = 2.0 * pl.v_max  # above the speed limit
+    pl.step(-3.0 * pl.tau_max, 0)
+    np.testing.assert_allclose(pl.recording().actuator_force[0], -pl.tau_max, rtol=1e-12)
+
+
+@given(
+    tau=st.floats(1.0, 500.0),
+    vmax=st.floats(0.1, 50.0),
+    qd=st.floats(-100.0, 100.0),
+)
+def test_torque_speed_bounds_are_the_drive_line(tau, vmax, qd):
+    lo, hi = torque_speed_bounds(tau, vmax, qd)
+    assert -tau <= lo <= 0.0 <= hi <= tau
+    if qd >= 0:  # moving forward: braking (negative) has the full effort
+        assert lo == -tau and hi == pytest.approx(tau * max(0.0, 1 - qd / vmax))
+    else:
+        assert hi == tau and lo == pytest.approx(-tau * max(0.0, 1 + qd / vmax))

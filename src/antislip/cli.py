@@ -305,9 +305,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def _controls(value: str) -> tuple[str, ...]:
     if value == "both":
         return ("stabilized", "open_loop")
-    if value in ("stabilized", "open_loop"):
+    if value in ("stabilized", "open_loop", "wbc"):
         return (value,)
-    raise ConfigError("--control", value, "must be stabilized, open_loop or both")
+    raise ConfigError("--control", value, "must be stabilized, open_loop, wbc or both")
 
 
 def _stage_bars(enabled: bool):
@@ -646,9 +646,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--case", type=str, default="1", help="paper case 1-4 (default 1)")
     p.add_argument(
         "--control",
-        choices=("stabilized", "open_loop"),
+        choices=("stabilized", "open_loop", "wbc"),
         default=None,
-        help="closed loop (stabilizer) or the paper's open-loop replay (default: sim.control)",
+        help="closed loop (stabilizer), torque-level whole-body control (wbc), or the paper's "
+        "open-loop replay (default: sim.control)",
     )
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -564,6 +564,49 @@ class EstimatorConfig:
 
 
 @dataclass(frozen=True)
+class WbcConfig:
+    """The torque-level whole-body controller (``sim.control: wbc``, :mod:`antislip.sim.wbc`).
+
+    Every gain is an acceleration-level gain, so it is the same for any robot's mass; the CoM
+    task's is in units of the robot's own pendulum rate ω = √(g/z_c).
+
+    Attributes:
+        dcm_gain: the DCM law's gain k, in units of ω: p_d = p_ref + (1 + k)(ξ − ξ_ref) + ...
+        dcm_integral: the DCM error's integral gain, 1/s.
+        com_height_frequency_hz: the CoM height's PD (critically damped), Hz.
+        swing_frequency_hz: the swing foot's pose PD (critically damped), Hz.
+        trunk_frequency_hz: the trunk orientation's PD, Hz.
+        posture_frequency_hz: the joints' posture PD (the plan's q), Hz.
+        angular_momentum_rate: the centroidal angular momentum about z is driven to 0 at this
+            rate, 1/s.
+        weight_*: task weights of the QP's cost (dimensionless, on accelerations in m/s² and
+            rad/s²; forces are regularised by ``weight_force`` per N²/(m g)²).
+        yaw_limit: ``true`` (default): each stance sole's |M_z| within the yaw friction limit
+            of the plan's friction model (a QP constraint); ``false``: no such bound (the
+            ablation).
+        contact_force_min_n: the least normal force at each sole vertex, N.
+        qp_every: the QP is solved every this many control steps, the torque held between.
+    """
+
+    dcm_gain: float = _rule("nonneg", default=1.0, hi=100.0, unit='-')
+    dcm_integral: float = _rule("nonneg", default=0.5, hi=100.0, unit='1/s')
+    com_height_frequency_hz: float = _rule("positive", default=1.0, hi=100.0, unit="Hz")
+    swing_frequency_hz: float = _rule("positive", default=8.0, hi=200.0, unit='Hz')
+    trunk_frequency_hz: float = _rule("positive", default=4.0, hi=200.0, unit='Hz')
+    posture_frequency_hz: float = _rule("positive", default=2.0, hi=200.0, unit='Hz')
+    angular_momentum_rate: float = _rule("nonneg", default=5.0, hi=1000.0, unit='1/s')
+    weight_com: float = _rule("nonneg", default=10.0, hi=1e6, unit='-')
+    weight_swing: float = _rule("nonneg", default=10.0, hi=1e6, unit='-')
+    weight_trunk: float = _rule("nonneg", default=5.0, hi=1e6, unit='-')
+    weight_posture: float = _rule("nonneg", default=0.05, hi=1e6, unit='-')
+    weight_angular_momentum: float = _rule("nonneg", default=0.1, hi=1e6, unit='-')
+    weight_force: float = _rule("nonneg", default=1e-3, hi=1e6, unit='-')
+    yaw_limit: bool = _rule("bool", default=True)
+    contact_force_min_n: float = _rule("nonneg", default=0.0, hi=10000.0, unit='N')
+    qp_every: int = _rule("positive_int", default=1, hi=100)
+
+
+@dataclass(frozen=True)
 class SimConfig:
     """MuJoCo verification settings (one setting for all cases, never per case).
 
@@ -599,8 +642,11 @@ class SimConfig:
         stabilizer, estimator: their settings.
     """
 
-    control: Literal["stabilized", "open_loop"] = _rule(
-        "choice", default="stabilized", choices=("stabilized", "open_loop")
+    control: Literal["stabilized", "open_loop", "wbc"] = _rule(
+        "choice", default="stabilized", choices=("stabilized", "open_loop", "wbc")
+    )
+    actuation: Literal["auto", "position", "torque"] = _rule(
+        "choice", default="auto", choices=("auto", "position", "torque")
     )
     state: Literal["estimated", "ground_truth"] = _rule(
         "choice", default="estimated", choices=("estimated", "ground_truth")
@@ -626,6 +672,14 @@ class SimConfig:
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     stabilizer: StabilizerConfig = field(default_factory=StabilizerConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    wbc: WbcConfig = field(default_factory=WbcConfig)
+
+    @property
+    def actuation_used(self) -> str:
+        """``sim.actuation`` resolved: ``auto`` is ``torque`` under ``wbc``, else ``position``."""
+        if self.actuation != "auto":
+            return self.actuation
+        return "torque" if self.control == "wbc" else "position"
 
 
 @dataclass(frozen=True)
@@ -1144,6 +1198,21 @@ def _check_consistency(cfg: Config) -> None:
         )
     if g.hip_height <= g.ankle_height:
         raise ConfigError("robot.geometry.hip_height", g.hip_height, "must exceed ankle_height")
+    sim = cfg.sim
+    if sim.control == "wbc" and sim.actuation_used != "torque":
+        raise ConfigError(
+            "sim.actuation",
+            sim.actuation,
+            "must be torque (or auto) with sim.control wbc: the whole-body controller commands "
+            "joint torques",
+        )
+    if sim.control != "wbc" and sim.actuation_used == "torque":
+        raise ConfigError(
+            "sim.actuation",
+            sim.actuation,
+            f"must be position (or auto) with sim.control {sim.control}: it commands servo "
+            "targets (torque actuation is for sim.control wbc)",
+        )
     if cfg.ground.mu_design > cfg.ground.mu_static:
         raise ConfigError(
             "ground.mu_design",

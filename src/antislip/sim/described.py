@@ -46,6 +46,7 @@ from . import contact
 from .model import (
     SIDES,
     WAIST_JOINT,
+    add_drive,
     add_foot_sensors,
     add_joint_sensors,
     add_servo,
@@ -236,7 +237,7 @@ def build_described_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSp
     tau_leg, _ = leg_limits(cfg)
     add_joint_sensors(spec, legs)
     for name, t in zip(legs, tau_leg, strict=True):
-        add_servo(spec, name, sim.kp, sim.kv, t)
+        add_drive(spec, name, cfg, t)
     if r.waist_yaw:  # the planner's waist (robot.waist.joint), renamed, about +z
         j = spec.joint(r.waist.joint)
         j.name = WAIST_JOINT
@@ -245,7 +246,7 @@ def build_described_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSp
         j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         j.range = [float(v) for v in r.waist.position_limit_rad]
         add_joint_sensors(spec, (WAIST_JOINT,))
-        add_servo(spec, WAIST_JOINT, sim.kp, sim.kv, r.waist.torque_limit_nm)
+        add_drive(spec, WAIST_JOINT, cfg, r.waist.torque_limit_nm)
     others = [j.name for j in hinges if j.name not in set(legs) | {WAIST_JOINT}]
     hold = {}
     for name in others:

@@ -203,7 +203,7 @@ class StateEstimator:
         r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
         R = np.array(((r00, r01, r02), (r10, r11, r12), (r20, r21, r22)))
         # 2. contact and CoP from the F/T sensors
-        p_rel, R_rel = self.kin.ankles(reading.q_rad)
+        p_rel, R_rel = self.kin.ankles(reading.q_rad[: self.kin.qadr.size])
         R_foot = R @ R_rel  # (2, 3, 3)
         g_eff = self.g2 if acc_world_foot is None else self.g2 - acc_world_foot
         W = (self.foot_mass * np.einsum("nji,nj->ni", R_foot, g_eff)).tolist()

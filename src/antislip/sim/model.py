@@ -73,6 +73,9 @@ __all__ = [
     "posture_qpos",
     "posture_ctrl",
     "build_model",
+    "add_drive",
+    "add_motor",
+    "is_torque_drive",
     "write_mjcf",
     "SIDES",
     "IMU_HEIGHT",
@@ -210,6 +213,39 @@ def add_servo(spec: mujoco.MjSpec, joint: str, kp: float, kv: float, tau_max: fl
     bp[1], bp[2] = -kp, -kv
     a.gainprm = gp.tolist()
     a.biasprm = bp.tolist()
+
+
+def add_motor(spec: mujoco.MjSpec, joint: str, tau_max: float) -> None:
+    """The torque drive ``{joint}_servo`` of ``sim.actuation: torque``: MuJoCo's ``motor``
+    (force = ctrl, no bias), control and force limited to ±``tau_max`` (the drive's effort;
+    the torque–speed limit is the plant's, :class:`antislip.sim.plant.Plant`)."""
+    a = spec.add_actuator()
+    a.name = f"{joint}_servo"
+    a.target = joint
+    a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    a.biastype = mujoco.mjtBias.mjBIAS_NONE
+    gp = np.zeros(len(a.gainprm))
+    gp[0] = 1.0
+    a.gainprm = gp.tolist()
+    a.biasprm = np.zeros(len(a.biasprm)).tolist()
+    for lim in ("ctrl", "force"):
+        setattr(a, f"{lim}limited", mujoco.mjtLimited.mjLIMITED_TRUE)
+        setattr(a, f"{lim}range", [-float(tau_max), float(tau_max)])
+
+
+def add_drive(spec: mujoco.MjSpec, joint: str, cfg: Config, tau_max: float) -> None:
+    """A leg's or the waist's drive: a torque motor (:func:`add_motor`) with ``sim.actuation``
+    torque, else the position servo (:func:`add_servo`) of ``sim.kp``, ``sim.kv``."""
+    if cfg.sim.actuation_used == "torque":
+        add_motor(spec, joint, tau_max)
+    else:
+        add_servo(spec, joint, cfg.sim.kp, cfg.sim.kv, tau_max)
+
+
+def is_torque_drive(model: mujoco.MjModel, actuator: int) -> bool:
+    """True when actuator ``actuator`` is a torque motor (:func:`add_motor`)."""
+    return int(model.actuator_biastype[actuator]) == int(mujoco.mjtBias.mjBIAS_NONE)
 
 
 def add_trunk_sensors(spec: mujoco.MjSpec, trunk: mujoco.MjsBody) -> None:
@@ -414,10 +450,10 @@ def build_spec(cfg: Config, *, mu: float | None = None) -> mujoco.MjSpec:
     add_joint_sensors(spec, JOINT_NAMES)
     tau_max, _ = leg_limits(cfg)
     for name, t_max in zip(JOINT_NAMES, tau_max, strict=True):
-        add_servo(spec, name, sim.kp, sim.kv, t_max)
+        add_drive(spec, name, cfg, t_max)
     if r.waist_yaw:  # after the legs: the leg servos keep their actuator ids
         add_joint_sensors(spec, (WAIST_JOINT,))
-        add_servo(spec, WAIST_JOINT, sim.kp, sim.kv, r.waist.torque_limit_nm)
+        add_drive(spec, WAIST_JOINT, cfg, r.waist.torque_limit_nm)
     return spec
 
 

@@ -17,6 +17,12 @@ but drop the damping from its implicit integration while clamped, and a stiff, l
 (a foot, kv/I of 10⁴/s at 1 ms) then chatters between the two regimes at the limit; it stays
 as a backstop at 1.5x the limit. Joint ranges are MuJoCo joint limits.
 
+With ``sim.actuation: torque`` the legs' and the waist's drives are MuJoCo ``motor`` actuators
+(force = ctrl, force range ± the effort) and a command is a joint torque. Each step it is
+clipped to the drive's torque–speed line (:func:`torque_speed_bounds`: the effort in braking,
+falling linearly to 0 at the speed limit in driving) at the speed at the start of the step;
+the joint then receives exactly that torque (``actuator_force``), nothing implicit.
+
 The waist yaw servo (``robot.waist_yaw``) is driven the same way, with the limits of
 ``robot.waist`` (torque, speed); its target comes with each step (:meth:`Plant.step`,
 ``waist``) and holds 0 when none does. Its angle, speed and torque are recorded
@@ -63,6 +69,7 @@ from .model import (
     WAIST_JOINT,
     foot_body_name,
     has_waist,
+    is_torque_drive,
     leg_limits,
     posture_ctrl,
     posture_qpos,
@@ -71,7 +78,7 @@ from .model import (
 )
 from .sensors import SensorLayout
 
-__all__ = ["Plant", "quat_to_mat", "SATURATION_BACKSTOP"]
+__all__ = ["Plant", "quat_to_mat", "torque_speed_bounds", "SATURATION_BACKSTOP"]
 
 SATURATION_BACKSTOP = 1.5  # [-] MuJoCo's forcerange, in units of the torque limit
 
@@ -97,6 +104,21 @@ def quat_to_mat(q: np.ndarray) -> np.ndarray:
     R[..., 2, 1] = 2 * (y * z + w * x)
     R[..., 2, 2] = 1 - 2 * (x * x + y * y)
     return R
+
+
+def torque_speed_bounds(tau_max, v_max, qd):
+    """The torque a drive can give at joint speed ``qd`` (rad/s): the full effort ±``tau_max``
+    (N·m) when braking, and in the direction of motion an effort falling linearly to 0 at the
+    speed limit ``v_max`` (a DC drive's torque-speed line),
+
+        hi = τ_max · clip(1 − max(q̇, 0)/v_max, 0, 1),
+        lo = −τ_max · clip(1 − max(−q̇, 0)/v_max, 0, 1).
+
+    Elementwise on arrays (or scalars). Returns (lo, hi), N·m."""
+    qd = np.asarray(qd, dtype=float)
+    hi = tau_max * np.clip(1.0 - np.maximum(qd, 0.0) / v_max, 0.0, 1.0)
+    lo = -tau_max * np.clip(1.0 - np.maximum(-qd, 0.0) / v_max, 0.0, 1.0)
+    return lo, hi
 
 
 class _Recorder:
@@ -314,10 +336,12 @@ class Plant:
         self._ctrl = posture_ctrl(m)  # the servos of joints the plan does not move hold this
         self.kp = m.actuator_gainprm[self.act_ids, 0].copy()
         self.kv = -m.actuator_biasprm[self.act_ids, 2].copy()
-        # MuJoCo's own clamp (forcerange) only as a backstop: a clamped actuator loses its
-        # implicit damping, and a stiff, light joint then chatters between the two regimes
-        m.actuator_forcerange[self.act_ids, 0] = -SATURATION_BACKSTOP * self.tau_max
-        m.actuator_forcerange[self.act_ids, 1] = SATURATION_BACKSTOP * self.tau_max
+        self.torque = is_torque_drive(m, int(self.act_ids[0]))  # sim.actuation: torque
+        if not self.torque:
+            # MuJoCo's own clamp (forcerange) only as a backstop: a clamped actuator loses its
+            # implicit damping, and a stiff, light joint then chatters between the two regimes
+            m.actuator_forcerange[self.act_ids, 0] = -SATURATION_BACKSTOP * self.tau_max
+            m.actuator_forcerange[self.act_ids, 1] = SATURATION_BACKSTOP * self.tau_max
         self.waist_act = None  # the waist yaw servo (robot.waist_yaw)
         if has_waist(m):
             w = cfg.robot.waist
@@ -329,10 +353,11 @@ class Plant:
             self.waist_tau_max = float(w.torque_limit_nm)
             self.waist_v_max = float(w.velocity_limit_rad_s)
             self.waist_hold = float(self._ctrl[self.waist_act])
-            m.actuator_forcerange[self.waist_act] = (
-                -SATURATION_BACKSTOP * self.waist_tau_max,
-                SATURATION_BACKSTOP * self.waist_tau_max,
-            )
+            if not self.torque:
+                m.actuator_forcerange[self.waist_act] = (
+                    -SATURATION_BACKSTOP * self.waist_tau_max,
+                    SATURATION_BACKSTOP * self.waist_tau_max,
+                )
         self.trunk = m.body(trunk_body_name()).id
         adr = lambda nm: int(m.sensor_adr[m.sensor(nm).id])  # noqa: E731
         self.layout = SensorLayout(
@@ -341,7 +366,9 @@ class Plant:
             imu_acc=adr(sensor_name("acc")),
             force=(adr(sensor_name("force", "left")), adr(sensor_name("force", "right"))),
             torque=(adr(sensor_name("torque", "left")), adr(sensor_name("torque", "right"))),
-            q=tuple(adr(f"{nm}_q") for nm in joint_names),
+            # the waist's encoder too where a torque controller drives the waist
+            q=tuple(adr(f"{nm}_q") for nm in joint_names)
+            + ((adr(f"{WAIST_JOINT}_q"),) if self.torque and self.waist_act is not None else ()),
         )
         self.truth_adr = (adr("trunk_pos"), adr("trunk_linvel"))
         # faults, in steps
@@ -420,25 +447,37 @@ class Plant:
             d.xfrc_applied[self.trunk, :3] = self.push_f
         elif k == self.push_k[1]:
             d.xfrc_applied[self.trunk, :3] = 0.0
-        # motors: the driver saturates the PD torque at the limits (no driving torque above
-        # the speed limit) by saturating the target, u = q + (clip(τ) + kv q̇) / kp
-        q, v = d.qpos[self.qadr], d.qvel[self.dof]
-        hi = np.where(v > self.v_max, 0.0, self.tau_max)
-        lo = np.where(v < -self.v_max, 0.0, -self.tau_max)
-        tau = self.kp * (ctrl - q) - self.kv * v
-        if np.any(tau > hi) or np.any(tau < lo):
-            ctrl = q + (np.clip(tau, lo, hi) + self.kv * v) / self.kp
+        v = d.qvel[self.dof]
+        if self.torque:  # the drives' torque-speed limit on the commanded torques
+            lo, hi = torque_speed_bounds(self.tau_max, self.v_max, v)
+            ctrl = np.minimum(np.maximum(ctrl, lo), hi)
+        else:
+            # servos: the driver saturates the PD torque at the limits (no driving torque above
+            # the speed limit) by saturating the target, u = q + (clip(τ) + kv q̇) / kp
+            q = d.qpos[self.qadr]
+            hi = np.where(v > self.v_max, 0.0, self.tau_max)
+            lo = np.where(v < -self.v_max, 0.0, -self.tau_max)
+            tau = self.kp * (ctrl - q) - self.kv * v
+            if np.any(tau > hi) or np.any(tau < lo):
+                ctrl = q + (np.clip(tau, lo, hi) + self.kv * v) / self.kp
         self._ctrl[self.act_ids] = ctrl
         wa = self.waist_act
         if wa is not None:  # the same driver saturation, scalar
-            uw = self.waist_hold if waist is None else float(waist)
-            qw, vw = float(d.qpos[self.waist_qadr]), float(d.qvel[self.waist_dof])
-            kpw, kvw, tw = self.waist_kp, self.waist_kv, self.waist_tau_max
-            hi_w = 0.0 if vw > self.waist_v_max else tw
-            lo_w = 0.0 if vw < -self.waist_v_max else -tw
-            tau_w = kpw * (uw - qw) - kvw * vw
-            if tau_w > hi_w or tau_w < lo_w:
-                uw = qw + (min(max(tau_w, lo_w), hi_w) + kvw * vw) / kpw
+            vw = float(d.qvel[self.waist_dof])
+            tw = self.waist_tau_max
+            if self.torque:
+                uw = 0.0 if waist is None else float(waist)
+                lo_w, hi_w = torque_speed_bounds(tw, self.waist_v_max, vw)
+                uw = min(max(uw, float(lo_w)), float(hi_w))
+            else:
+                uw = self.waist_hold if waist is None else float(waist)
+                qw = float(d.qpos[self.waist_qadr])
+                kpw, kvw = self.waist_kp, self.waist_kv
+                hi_w = 0.0 if vw > self.waist_v_max else tw
+                lo_w = 0.0 if vw < -self.waist_v_max else -tw
+                tau_w = kpw * (uw - qw) - kvw * vw
+                if tau_w > hi_w or tau_w < lo_w:
+                    uw = qw + (min(max(tau_w, lo_w), hi_w) + kvw * vw) / kpw
             self._ctrl[wa] = uw
         d.ctrl[:] = self._ctrl
         mujoco.mj_step(m, d)

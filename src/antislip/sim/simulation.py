@@ -38,12 +38,14 @@ from ..provenance import provenance
 from ..replanner import replan_refusal
 from . import contact
 from .controllers import OpenLoopPlayback, joint_reference
+from .dynamics import RobotDynamics
 from .estimator import LegKinematics, StateEstimator
 from .metrics import METRIC_KEYS, compute_metrics
-from .model import build_model
+from .model import build_model, leg_limits
 from .plant import Plant
 from .sensors import SensorModel
 from .stabilizer import Stabilizer
+from .wbc import WholeBodyController, wbc_metrics
 
 __all__ = ["simulate", "SimResult", "METRIC_KEYS", "ARRAY_NAMES"]
 
@@ -264,9 +266,12 @@ def simulate(
     sole = cfg.robot.sole
     sole_polygon = contact.hull_ccw(contact.sole_pad_layout(sole, sim.pads_nx, sim.pads_ny)[0])
     stabilized = sim.control == "stabilized"
-    if stabilized:
+    wbc = sim.control == "wbc"
+    sensed = stabilized or wbc  # the closed loops read the sensors
+    if sensed:
         st = sim.stabilizer
-        n_max = n_plan + len(plan.timeline.swings) * int(round(st.liftoff_wait_max / dt))
+        waits = len(plan.timeline.swings) * int(round(st.liftoff_wait_max / dt))
+        n_max = n_plan + waits if stabilized else n_plan
         est = StateEstimator(
             LegKinematics(nominal, names),
             dt,
@@ -279,20 +284,41 @@ def simulate(
             contact_force_n=st.contact_force_n,
         )
 
+    if stabilized:
         ctrl = Stabilizer(
             plan, ref, est, cfg, n_max, sole_polygon, reference_of if adjust else None
+        )
+    elif wbc:
+        dyn = RobotDynamics(cfg, names)
+        tau_leg, v_leg = leg_limits(cfg)
+        if len(dyn.joints) > len(names):  # the waist
+            tau_leg = np.r_[tau_leg, cfg.robot.waist.torque_limit_nm]
+            v_leg = np.r_[v_leg, cfg.robot.waist.velocity_limit_rad_s]
+        ctrl = WholeBodyController(
+            plan,
+            cfg,
+            dyn,
+            est,
+            sole_polygon,
+            -cfg.robot.geometry.ankle_height,
+            sole_mean_radius(sole),
+            tau_leg,
+            v_leg,
+            n_max,
         )
     else:
         n_max = n_plan
         ctrl = OpenLoopPlayback(ref)
     plant = Plant(cfg, nominal, names, n_max, mu_used)
     wref = ref.waist  # the waist yaw servo's open-loop reference (robot.waist_yaw)
+    ctrl0 = np.zeros(len(names)) if wbc else ref.ctrl(0)  # torques, or servo targets
     if wref is not None:
         w_move, w_hold = wref.targets()
         w_sent = np.zeros(n_max)
-        plant.reset(ref.q[0], plan.pelvis[0], ref.lift0, ref.ctrl(0), (float(wref.q[0]), w_move[0]))
+        w0 = 0.0 if wbc else w_move[0]
+        plant.reset(ref.q[0], plan.pelvis[0], ref.lift0, ctrl0, (float(wref.q[0]), w0))
     else:
-        plant.reset(ref.q[0], plan.pelvis[0], ref.lift0, ref.ctrl(0))
+        plant.reset(ref.q[0], plan.pelvis[0], ref.lift0, ctrl0)
     sensors = SensorModel(plant.layout, sim.noise, sim.latency_steps)
     truth = sim.state == "ground_truth"
     setup = time.perf_counter() - t_setup
@@ -300,13 +326,16 @@ def simulate(
     why: str | None = None
     t0 = time.perf_counter()
     for k in range(n_max):
-        reading = sensors.read(plant.sensordata) if stabilized else None
+        reading = sensors.read(plant.sensordata) if sensed else None
         u = ctrl.command(k, reading, plant.truth() if truth else None)
         j = ctrl.plan_index
         if wref is not None:  # the plan's waist at the sample played; no rate while it waits
             # (the stabilizer counts the steps of a wait at a lift-off in `wait`, and plays its
-            # legs' held targets then: the waist does the same)
-            uw = w_hold[j] if getattr(ctrl, "wait", 0) > 0 else w_move[j]
+            # legs' held targets then: the waist does the same); the wbc's own waist torque
+            if wbc:
+                uw = ctrl.waist_torque
+            else:
+                uw = w_hold[j] if getattr(ctrl, "wait", 0) > 0 else w_move[j]
             w_sent[k] = uw
             why = plant.step(u, j, uw)
         else:
@@ -342,7 +371,9 @@ def simulate(
         else None,
     )
     log = {k: v[:n] for k, v in ctrl.log().items()}  # one row per recorded step
-    if log and n:  # the stabilizer's effort: how far it moved the CoM and turned the feet
+    if wbc and n:
+        metrics.update(wbc_metrics(ctrl, log, rec.pad_force[:, :, 2] > 0.0, n))
+    if stabilized and log and n:  # the stabilizer's effort: how far it moved the CoM, turned
         on = rec.pad_force[:, :, 2] > 0.0
         dth = np.linalg.norm(log["foot_dtheta"], axis=2)[on]
         metrics["stabilizer_com_offset_rms_m"] = float(
@@ -372,7 +403,8 @@ def simulate(
         {
             "case": plan.case,
             "control": sim.control,
-            "state": sim.state if stabilized else None,
+            "state": sim.state if sensed else None,
+            "actuation": sim.actuation_used,
             "mass_distribution": cfg.robot.mass_distribution,
             "mu": mu_used,
             "kp": sim.kp,
