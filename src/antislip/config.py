@@ -584,6 +584,9 @@ class WbcConfig:
         yaw_limit: ``true`` (default): each stance sole's |M_z| within the yaw friction limit
             of the plan's friction model (a QP constraint); ``false``: no such bound (the
             ablation).
+        support_scale: the QP's contact vertices are the sole polygon's scaled by this about
+            its centroid: the CoP stays that far inside the sole, where the sprung sole does
+            not tip (-).
         contact_force_min_n: the least normal force at each sole vertex, N.
         qp_every: the QP is solved every this many control steps, the torque held between.
     """
@@ -602,6 +605,7 @@ class WbcConfig:
     weight_angular_momentum: float = _rule("nonneg", default=0.1, hi=1e6, unit='-')
     weight_force: float = _rule("nonneg", default=1e-3, hi=1e6, unit='-')
     yaw_limit: bool = _rule("bool", default=True)
+    support_scale: float = _rule("fraction_open", default=0.6)
     contact_force_min_n: float = _rule("nonneg", default=0.0, hi=10000.0, unit='N')
     qp_every: int = _rule("positive_int", default=1, hi=100)
 

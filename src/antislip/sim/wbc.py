@@ -82,6 +82,7 @@ _VEL_FILTER_S = 0.002  # [s] low-pass of the encoders' finite-difference speeds
 _CONTACT_DAMPING = 0.0  # [1/s] k_c of the stance feet's acceleration constraint (0: the pads damp)
 _REG_QDD = 1e-6
 _QP_ITER_LIMIT = 1000
+_EARLY_S = 0.05  # [s] a swing foot loaded this close to its planned touchdown is a contact
 
 
 class WbcReference:
@@ -97,6 +98,8 @@ class WbcReference:
         omega: the pendulum rate √(g/z_c) of the plan's mean CoM height, 1/s.
         zmp: (N, 2) the LIPM ZMP of ``com``, c_xy − c̈_xy/ω², m.
         support: (N,) the plan's support phase (0 double, 1 left, 2 right).
+        down: (N, 2) whether the plan has each foot down.
+        until_down: (N, 2) samples until a swing foot's planned touchdown (0 when down).
     """
 
     def __init__(self, **kw) -> None:
@@ -133,6 +136,13 @@ def wbc_reference(plan: GaitPlan, dyn: RobotDynamics, gravity: float) -> WbcRefe
             foot_p[j, i] = M.translation
             foot_R[j, i] = M.rotation
     dt = float(plan.dt)
+    sup = np.asarray(plan.support, dtype=int)
+    down = np.column_stack([np.isin(sup, (0, 1)), np.isin(sup, (0, 2))])
+    until = np.zeros((n, 2), dtype=int)  # samples until each swing foot's planned touchdown
+    for i in (0, 1):
+        nxt = np.where(down[:, i], np.arange(n), n)
+        nxt = np.minimum.accumulate(nxt[::-1])[::-1]
+        until[:, i] = np.where(down[:, i], 0, nxt - np.arange(n))
     com_vel = _rate(com, dt)
     com_acc = _rate(com_vel, dt)
     omega = math.sqrt(gravity / float(np.mean(com[:, 2])))
@@ -152,7 +162,9 @@ def wbc_reference(plan: GaitPlan, dyn: RobotDynamics, gravity: float) -> WbcRefe
         foot_R=foot_R,
         omega=omega,
         zmp=com[:, :2] - com_acc[:, :2] / omega**2,
-        support=np.asarray(plan.support, dtype=int),
+        support=sup,
+        down=down,
+        until_down=until,
     )
 
 
@@ -219,6 +231,8 @@ class WholeBodyController:
         self.tau_max = np.asarray(tau_max, dtype=float)
         self.v_max = np.asarray(v_max, dtype=float)
         poly = np.asarray(sole_polygon, dtype=float)
+        centre = poly.mean(axis=0)
+        poly = centre + w.support_scale * (poly - centre)  # where the CoP may go
         vl = np.column_stack([poly, np.full(len(poly), sole_z)])
         vr = vl * np.array([1.0, -1.0, 1.0])
         self.vert = (vl, vr[::-1].copy())  # foot-frame vertices about each ankle
@@ -245,6 +259,11 @@ class WholeBodyController:
         # actuated joint order of the commands: dyn.joints (legs in the plan's order, waist)
         self.n_legs = len(plan.joint_names)
         self.contact = [True, True]
+        self.late = [0, 0]  # control steps a planned landing has waited for its load
+        st = cfg.sim.stabilizer
+        self.landing_speed = float(st.landing_speed)
+        self.landing_depth = float(st.landing_depth_max)
+        self.early = int(round(_EARLY_S / self.dt))
         self._sense: dict[tuple, np.ndarray] = {}
         self.q_prev: np.ndarray | None = None
         self.qd = np.zeros(self.na)
@@ -303,19 +322,32 @@ class WholeBodyController:
 
     # ------------------------------------------------------------------ the QP
     def _contacts(self, j: int, est) -> tuple[bool, bool]:
-        sup = int(self.ref.support[j])
-        planned = (sup in (0, 1), sup in (0, 2))
+        """Which feet are contacts of the QP: those the plan puts down once their F/T sensor
+        reads the load (a late foot keeps landing, :meth:`_landing`), and a swing foot loaded
+        within ``_EARLY_S`` of its planned touchdown (an early landing)."""
+        ref = self.ref
         out = []
         for i in (0, 1):
-            if not planned[i]:
-                c = False
-            elif self.contact[i]:
-                c = True
-            else:  # planned down, not yet loaded: still landing
-                c = bool(est.contact[i])
+            planned = bool(ref.down[j, i])
+            if planned:
+                c = self.contact[i] or bool(est.contact[i])
+                self.late[i] = 0 if c else self.late[i] + 1
+            else:
+                c = bool(est.contact[i]) and 0 < ref.until_down[j, i] <= self.early
+                self.late[i] = 0
             out.append(c)
         self.contact = out
         return out[0], out[1]
+
+    def _landing(self, i: int) -> tuple[float, float]:
+        """A late foot's extra descent below its planned landing, m, and its speed, m/s: it
+        keeps descending at ``sim.stabilizer.landing_speed`` up to ``landing_depth_max``."""
+        if self.late[i] == 0:
+            return 0.0, 0.0
+        depth = self.landing_speed * self.late[i] * self.dt
+        if depth >= self.landing_depth:
+            return self.landing_depth, 0.0
+        return depth, self.landing_speed
 
     def _solve(self, k: int, j: int, est, q_meas: np.ndarray) -> None:
         t0 = time.perf_counter()
@@ -452,11 +484,12 @@ class WholeBodyController:
             vf = J6[i] @ v
             kp, kd = self.ks
             acc = np.empty(6)
-            acc[:3] = (
-                ref.foot_acc[j, i]
-                + kp * (ref.foot_pos[j, i] - a)
-                + kd * (ref.foot_vel[j, i] - vf[:3])
-            )
+            p_ref = ref.foot_pos[j, i].copy()
+            v_ref = ref.foot_vel[j, i].copy()
+            dz, vz = self._landing(i)
+            p_ref[2] -= dz
+            v_ref[2] -= vz
+            acc[:3] = ref.foot_acc[j, i] + kp * (p_ref - a) + kd * (v_ref - vf[:3])
             acc[3:] = kp * pin.log3(ref.foot_R[j, i] @ Rf.T) - kd * vf[3:]
             task(J6[i], acc - drift[i], sw["swing"])
         kp, kd = self.kt
