@@ -594,7 +594,7 @@ class WbcConfig:
     dcm_gain: float = _rule("nonneg", default=1.0, hi=100.0, unit='-')
     dcm_integral: float = _rule("nonneg", default=0.5, hi=100.0, unit='1/s')
     com_height_frequency_hz: float = _rule("positive", default=1.0, hi=100.0, unit="Hz")
-    swing_frequency_hz: float = _rule("positive", default=8.0, hi=200.0, unit='Hz')
+    swing_frequency_hz: float = _rule("positive", default=5.0, hi=200.0, unit="Hz")
     trunk_frequency_hz: float = _rule("positive", default=4.0, hi=200.0, unit='Hz')
     posture_frequency_hz: float = _rule("positive", default=2.0, hi=200.0, unit='Hz')
     angular_momentum_rate: float = _rule("nonneg", default=5.0, hi=1000.0, unit='1/s')

@@ -79,6 +79,7 @@ YAW_ACTIVE_FRACTION = 0.99
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _INF = 1e20
 _VEL_FILTER_S = 0.002  # [s] low-pass of the encoders' finite-difference speeds
+_UNLOAD_N_PER_WEIGHT = 1.5  # the unloading bound at the start of a double support, in m g
 _CONTACT_DAMPING = 0.0  # [1/s] k_c of the stance feet's acceleration constraint (0: the pads damp)
 _REG_QDD = 1e-6
 _QP_ITER_LIMIT = 1000
@@ -98,8 +99,12 @@ class WbcReference:
         omega: the pendulum rate √(g/z_c) of the plan's mean CoM height, 1/s.
         zmp: (N, 2) the LIPM ZMP of ``com``, c_xy − c̈_xy/ω², m.
         support: (N,) the plan's support phase (0 double, 1 left, 2 right).
+        pelvis_z, pelvis_vel, pelvis_acc: (N,) the plan's pelvis height, m, and its rates.
         down: (N, 2) whether the plan has each foot down.
         until_down: (N, 2) samples until a swing foot's planned touchdown (0 when down).
+        unload: (N, 2) the share of 1.5 m g that a foot may carry: 1, but over a double
+            support that ends with the foot's lift-off, falling linearly to 0 at it, so that
+            the load has left the foot when it lifts.
     """
 
     def __init__(self, **kw) -> None:
@@ -143,6 +148,16 @@ def wbc_reference(plan: GaitPlan, dyn: RobotDynamics, gravity: float) -> WbcRefe
         nxt = np.where(down[:, i], np.arange(n), n)
         nxt = np.minimum.accumulate(nxt[::-1])[::-1]
         until[:, i] = np.where(down[:, i], 0, nxt - np.arange(n))
+    unload = np.ones((n, 2))  # the share of its load a foot may keep before its lift-off
+    for i in (0, 1):
+        for k_off in np.flatnonzero(down[:-1, i] & ~down[1:, i]) + 1:  # lift-offs
+            k_on = k_off
+            while k_on > 0 and sup[k_on - 1] == 0:  # back to the start of the double support
+                k_on -= 1
+            if k_off > k_on:
+                unload[k_on:k_off, i] = np.linspace(1.0, 0.0, k_off - k_on, endpoint=False)
+    pz = pel[:, 2]
+    pz_vel = _rate(pz, dt)
     com_vel = _rate(com, dt)
     com_acc = _rate(com_vel, dt)
     omega = math.sqrt(gravity / float(np.mean(com[:, 2])))
@@ -165,6 +180,10 @@ def wbc_reference(plan: GaitPlan, dyn: RobotDynamics, gravity: float) -> WbcRefe
         support=sup,
         down=down,
         until_down=until,
+        unload=unload,
+        pelvis_z=pz,
+        pelvis_vel=pz_vel,
+        pelvis_acc=_rate(pz_vel, dt),
     )
 
 
@@ -253,6 +272,7 @@ class WholeBodyController:
             "f": math.sqrt(w.weight_force) / (dyn.mass_kg * self.g),
         }
         self.every = int(w.qp_every)
+        self.weight = dyn.mass_kg * self.g
         nv = dyn.model.nv
         self.nv = nv
         self.na = nv - 6
@@ -368,7 +388,10 @@ class WholeBodyController:
         pose = [
             (data.oMf[f].translation.copy(), data.oMf[f].rotation.copy()) for f in dyn.foot_frames
         ]
+        J_base = pin.getJointJacobian(model, data, 1, _LWA)
+        v_base_z = float(J_base[2] @ v)
         pin.forwardKinematics(model, data, q, v, self.a0)
+        drift_base = pin.getClassicalAcceleration(model, data, 1, _LWA).linear
         drift = [
             pin.getFrameClassicalAcceleration(model, data, f, _LWA).vector for f in dyn.foot_frames
         ]
@@ -405,7 +428,7 @@ class WholeBodyController:
             bvec[rows] = -drift[i] - _CONTACT_DAMPING * (J6[i] @ v)
         # ---- inequalities: friction pyramid, f_z >= fmin, yaw, torque
         n_yaw = (8 if self.coupled else 2) if self.yaw_limit else 0
-        n_in = 5 * nvert * len(feet) + n_yaw * len(feet) + na
+        n_in = 5 * nvert * len(feet) + (n_yaw + 1) * len(feet) + na
         C = np.zeros((n_in, n))
         lo = np.full(n_in, -_INF)
         hi = np.zeros(n_in)
@@ -435,6 +458,9 @@ class WholeBodyController:
             fy[c0 + 1 : c0 + 3 * nvert : 3] = 1.0
             fz[c0 + 2 : c0 + 3 * nvert : 3] = 1.0
             yaw_rows.append((mz, fz))
+            C[row] = fz  # the unloading before a lift-off
+            hi[row] = ref.unload[j, feet[b]] * _UNLOAD_N_PER_WEIGHT * self.weight
+            row += 1
             if not self.yaw_limit:
                 continue
             if self.coupled:
@@ -458,13 +484,13 @@ class WholeBodyController:
         hi[row:] = t_hi - h[6:]
         # ---- cost
         e_dcm, p_d = self._dcm(j, com, vcom)
-        cz = ref.com[j, 2]
-        cdd = np.empty(3)
-        cdd[:2] = ref.omega**2 * (com[:2] - p_d)
-        cdd[2] = (
-            ref.com_acc[j, 2]
-            + self.kz[0] * (cz - com[2])
-            + self.kz[1] * (ref.com_vel[j, 2] - vcom[2])
+        cdd = ref.omega**2 * (com[:2] - p_d)
+        # the pelvis height (not the CoM's: a lagging swing leg would have the QP lift the
+        # pelvis to put the whole-body CoM where the planned leg would have it)
+        z_acc = (
+            ref.pelvis_acc[j]
+            + self.kz[0] * (ref.pelvis_z[j] - q[2])
+            + self.kz[1] * (ref.pelvis_vel[j] - v_base_z)
         )
         blocks_A = []
         blocks_b = []
@@ -476,7 +502,8 @@ class WholeBodyController:
             blocks_A.append(wi * Af)
             blocks_b.append(wi * bi)
 
-        task(Jcom, cdd - acom, sw["com"])
+        task(Jcom[:2], cdd - acom[:2], sw["com"])
+        task(J_base[2:3], np.array([z_acc - drift_base[2]]), sw["com"])
         for i in (0, 1):
             if mode[i]:
                 continue
