@@ -53,3 +53,29 @@ def test_pinocchio_model_is_the_simulated_robot(config):
     # the MJCF prints masses to 6-7 significant digits: 1e-6 kg of 33 kg measured on the G1
     assert dyn.mass_kg == pytest.approx(float(mj.body_subtreemass[1]), rel=1e-7)
     assert dyn.joints[: len(names)] == tuple(names) and dyn.model.nv == 6 + len(dyn.joints)
+
+
+def test_pinocchio_mass_matrix_is_mujocos():
+    """M(q) of the reduced model against MuJoCo's on the unlocked joints (the pads' 2 g masses,
+    locked on the feet, are the difference: measured 7e-7 kg*m^2)."""
+    cfg = load_config()
+    dyn = robot_dynamics(cfg, JOINT_NAMES)
+    mj = build_model(cfg)
+    d = mujoco.MjData(mj)
+    d.qpos[:] = posture_qpos(mj)
+    qj = np.random.default_rng(0).uniform(-0.3, 0.3, 12)
+    d.qpos[:7] = [0.0, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0]
+    dofs = []
+    for n, v in zip(dyn.joints, qj, strict=True):
+        d.qpos[mj.jnt_qposadr[mj.joint(n).id]] = v
+        dofs.append(mj.jnt_dofadr[mj.joint(n).id])
+    mujoco.mj_forward(mj, d)
+    full = np.zeros((mj.nv, mj.nv))
+    mujoco.mj_fullM(mj, d, full)
+    idx = np.r_[0:6, dofs]
+    q = dyn.configuration(np.array([0.0, 0.0, 0.8]), np.eye(3), qj)
+    pin.crba(dyn.model, dyn.data, q)
+    M = np.triu(dyn.data.M)
+    M = M + np.triu(M, 1).T
+    perm = np.r_[0:6, dyn.idx_v]  # the armature is in both (sim.armature)
+    np.testing.assert_allclose(M[np.ix_(perm, perm)], full[np.ix_(idx, idx)], atol=2e-6)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -9,6 +11,8 @@ from antislip import load_config, plan
 from antislip.errors import ConfigError
 from antislip.limits import sole_mean_radius
 from antislip.sim import simulate
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 # the QP's own feasibility tolerance on its constraints (DAQP's primal tolerance is 1e-6 on
 # rows scaled in N and N*m; measured worst excess over these walks: < 1e-9 N*m)
@@ -82,3 +86,37 @@ def test_wbc_torques_stay_within_the_drives_efforts(walks):
     got = on.actuator_force
     assert np.all(np.abs(got) <= np.abs(tau) + 1e-9)
     assert np.mean(got == tau) > 0.99
+
+
+def test_the_reference_unloads_a_foot_before_its_lift_off():
+    from antislip.sim.dynamics import robot_dynamics
+    from antislip.sim.wbc import wbc_reference
+
+    cfg = load_config(overrides={"gait.steps": 2})
+    p = plan(cfg)
+    ref = wbc_reference(p, robot_dynamics(cfg, tuple(p.joint_names)), cfg.planner.gravity)
+    for i in (0, 1):
+        offs = np.flatnonzero(ref.down[:-1, i] & ~ref.down[1:, i]) + 1
+        assert offs.size
+        for k in offs:
+            assert ref.unload[k - 1, i] < 0.05  # nearly nothing left at the lift-off
+            assert ref.unload[k, i] == 1.0  # a swing foot carries nothing anyway
+        # the share falls monotonically over each double support before a lift-off
+        assert np.all(np.diff(ref.unload[: offs[0], i]) <= 0.0)
+        # a swing foot counts down to its touchdown
+        sw = ~ref.down[:, i]
+        assert np.all(ref.until_down[sw, i] > 0) and np.all(ref.until_down[~sw, i] == 0)
+    # the whole-body CoM of the plan: upright, at the plan's pelvis plus a fixed offset standing
+    assert ref.omega == pytest.approx(np.sqrt(cfg.planner.gravity / np.mean(ref.com[:, 2])))
+
+
+@pytest.mark.slow
+def test_the_g1_walks_at_a_1_s_cycle_under_wbc_and_falls_under_the_stabilizer():
+    """The README's headline of the whole-body controller (docs/results/wbc_robots)."""
+    cfg = load_config(EXAMPLES / "g1.yaml", overrides={"gait.steps": 10, "gait.cycle": 1.0})
+    wbc = simulate(plan(cfg.with_overrides({"sim.control": "wbc"})))
+    m = wbc.metrics
+    assert m["completed"] and not m["fell"]
+    assert m["max_mz_ratio"] < 1.0  # the soles never reached μ_s N r̄
+    assert m["total_foot_yaw_slip_deg"] < 1.0
+    assert simulate(plan(cfg)).fell

@@ -588,7 +588,9 @@ class WbcConfig:
             its centroid: the CoP stays that far inside the sole, where the sprung sole does
             not tip (-).
         contact_force_min_n: the least normal force at each sole vertex, N.
-        qp_every: the QP is solved every this many control steps, the torque held between.
+        qp_every: the QP is solved every this many control steps, the torque held between
+            (2: 500 Hz; no worse than 1 kHz on the robots study, and it keeps up with real
+            time on one core).
     """
 
     dcm_gain: float = _rule("nonneg", default=1.0, hi=100.0, unit='-')
@@ -607,7 +609,7 @@ class WbcConfig:
     yaw_limit: bool = _rule("bool", default=True)
     support_scale: float = _rule("fraction_open", default=0.6)
     contact_force_min_n: float = _rule("nonneg", default=0.0, hi=10000.0, unit='N')
-    qp_every: int = _rule("positive_int", default=1, hi=100)
+    qp_every: int = _rule("positive_int", default=2, hi=100)
 
 
 @dataclass(frozen=True)

@@ -116,8 +116,9 @@ def torque_speed_bounds(tau_max, v_max, qd):
 
     Elementwise on arrays (or scalars). Returns (lo, hi), N·m."""
     qd = np.asarray(qd, dtype=float)
-    hi = tau_max * np.clip(1.0 - np.maximum(qd, 0.0) / v_max, 0.0, 1.0)
-    lo = -tau_max * np.clip(1.0 - np.maximum(-qd, 0.0) / v_max, 0.0, 1.0)
+    # np.minimum/np.maximum: np.clip's Python wrapper costs more than the arithmetic at 1 kHz
+    hi = tau_max * np.maximum(1.0 - np.maximum(qd, 0.0) / v_max, 0.0)
+    lo = -tau_max * np.maximum(1.0 + np.minimum(qd, 0.0) / v_max, 0.0)
     return lo, hi
 
 

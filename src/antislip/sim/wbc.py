@@ -193,15 +193,6 @@ def _pd(frequency_hz: float) -> tuple[float, float]:
     return wn * wn, 2.0 * wn
 
 
-def _skew(r: np.ndarray) -> np.ndarray:
-    """(k, 3, 3) cross-product matrices of (k, 3) vectors."""
-    S = np.zeros(r.shape[:-1] + (3, 3))
-    S[..., 0, 1], S[..., 0, 2] = -r[..., 2], r[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = r[..., 2], -r[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = -r[..., 1], r[..., 0]
-    return S
-
-
 class WholeBodyController:
     """The controller of the module docstring, behind the simulator's controller interface.
 
@@ -285,6 +276,9 @@ class WholeBodyController:
         self.landing_depth = float(st.landing_depth_max)
         self.early = int(round(_EARLY_S / self.dt))
         self._sense: dict[tuple, np.ndarray] = {}
+        self._templates: dict[tuple[bool, bool], dict] = {}
+        self._tril = np.tril_indices(nv, -1)
+        self.iv = dyn.idx_v - 6  # the actuated joints (dyn.joints order) in pinocchio's v
         self.q_prev: np.ndarray | None = None
         self.qd = np.zeros(self.na)
         self.dcm_int = np.zeros(2)
@@ -303,6 +297,7 @@ class WholeBodyController:
             "mz_bound": np.zeros((n, 2)),
             "yaw_bound_active": np.zeros((n, 2), dtype=bool),
             "qp_failed": np.zeros(n, dtype=bool),
+            "qp_tick": np.zeros(n, dtype=bool),
             "tau": np.zeros((n, self.na)),
         }
         self.waist_torque: float | None = None
@@ -336,6 +331,7 @@ class WholeBodyController:
         self.timing["estimator"] += t1 - t0
         if k % self.every == 0:
             self._solve(k, j, est, q_meas)
+            self._log["qp_tick"][k] = True
         self.waist_torque = float(self.tau[self.n_legs]) if self.na > self.n_legs else None
         self._log["tau"][k] = self.tau
         return self.tau[: self.n_legs]
@@ -376,8 +372,8 @@ class WholeBodyController:
         q = dyn.configuration(np.asarray(est.p_world_base), R, q_meas)
         v = dyn.velocity(R, np.asarray(est.v_world_base), np.asarray(est.omega_world), self.qd)
         pin.computeAllTerms(model, data, q, v)
-        M = np.triu(data.M)
-        M = M + np.triu(M, 1).T
+        M = data.M.copy()  # CRBA fills the upper triangle
+        M[self._tril] = M.T[self._tril]
         h = data.nle.copy()
         Jcom = data.Jcom.copy()
         com, vcom = data.com[0].copy(), data.vcom[0].copy()
@@ -402,87 +398,55 @@ class WholeBodyController:
         t1 = time.perf_counter()
 
         mode = self._contacts(j, est)
-        feet = [i for i in (0, 1) if mode[i]]
-        nv, na, nvert = self.nv, self.na, self.nvert
-        nf = 3 * nvert * len(feet)
-        n = nv + nf
-        # contact points and their Jacobians
-        Jc = np.zeros((nf, nv))
+        T = self._template(mode)
+        feet, nv, na, nvert, n = T["feet"], self.nv, self.na, self.nvert, T["n"]
+        nf = n - nv
+        # contact points (from the ankle, world) and their Jacobians J_p = J_v − [r]× J_ω
+        Jc = np.empty((nf, nv))
         r_all = []
         for b, i in enumerate(feet):
-            a, Rf = pose[i]
-            r = self.vert[i] @ Rf.T  # (k, 3) from the ankle, world
+            r = self.vert[i] @ pose[i][1].T
             r_all.append(r)
-            Jp = J6[i][None, :3, :] - _skew(r) @ J6[i][None, 3:, :]  # (k, 3, nv)
+            Jx, Jy, Jz = J6[i][3], J6[i][4], J6[i][5]
+            rx, ry, rz = r[:, 0:1], r[:, 1:2], r[:, 2:3]
+            Jp = np.empty((nvert, 3, nv))
+            Jp[:, 0] = J6[i][0] - (ry * Jz - rz * Jy)
+            Jp[:, 1] = J6[i][1] - (rz * Jx - rx * Jz)
+            Jp[:, 2] = J6[i][2] - (rx * Jy - ry * Jx)
             Jc[3 * nvert * b : 3 * nvert * (b + 1)] = Jp.reshape(-1, nv)
         # ---- equalities: floating base, stance feet
-        n_eq = 6 + 6 * len(feet)
-        A = np.zeros((n_eq, n))
-        bvec = np.zeros(n_eq)
+        A = T["A"].copy()
+        bvec = np.empty(A.shape[0])
         A[:6, :nv] = M[:6]
         A[:6, nv:] = -Jc[:, :6].T
         bvec[:6] = -h[:6]
         for b, i in enumerate(feet):
-            rows = slice(6 + 6 * b, 12 + 6 * b)
-            A[rows, :nv] = J6[i]
-            bvec[rows] = -drift[i] - _CONTACT_DAMPING * (J6[i] @ v)
-        # ---- inequalities: friction pyramid, f_z >= fmin, yaw, torque
-        n_yaw = (8 if self.coupled else 2) if self.yaw_limit else 0
-        n_in = 5 * nvert * len(feet) + (n_yaw + 1) * len(feet) + na
-        C = np.zeros((n_in, n))
-        lo = np.full(n_in, -_INF)
-        hi = np.zeros(n_in)
-        row = 0
-        mu_p = self.mu_p
-        for b in range(len(feet)):
-            for v_i in range(nvert):
-                c0 = nv + 3 * (nvert * b + v_i)
-                C[row, c0 + 2] = 1.0
-                lo[row], hi[row] = self.fmin, _INF
-                for s, ax in ((1.0, 0), (-1.0, 0), (1.0, 1), (-1.0, 1)):
-                    row += 1
-                    C[row, c0 + ax] = s
-                    C[row, c0 + 2] = -mu_p
-                row += 1
-        yaw_rows = []
-        for b in range(len(feet)):
+            A[6 + 6 * b : 12 + 6 * b, :nv] = J6[i]
+            bvec[6 + 6 * b : 12 + 6 * b] = -drift[i] - _CONTACT_DAMPING * (J6[i] @ v)
+        # ---- inequalities: the template's friction rows; unloading, yaw, torque
+        C, lo, hi = T["C"].copy(), T["lo"].copy(), T["hi"].copy()
+        for b, i in enumerate(feet):
             r = r_all[b]
-            c0 = nv + 3 * nvert * b
-            mz = np.zeros(n)
-            fx = np.zeros(n)
-            fy = np.zeros(n)
-            fz = np.zeros(n)
-            mz[c0 : c0 + 3 * nvert : 3] = -r[:, 1]
-            mz[c0 + 1 : c0 + 3 * nvert : 3] = r[:, 0]
-            fx[c0 : c0 + 3 * nvert : 3] = 1.0
-            fy[c0 + 1 : c0 + 3 * nvert : 3] = 1.0
-            fz[c0 + 2 : c0 + 3 * nvert : 3] = 1.0
-            yaw_rows.append((mz, fz))
-            C[row] = fz  # the unloading before a lift-off
-            hi[row] = ref.unload[j, feet[b]] * _UNLOAD_N_PER_WEIGHT * self.weight
-            row += 1
-            if not self.yaw_limit:
-                continue
-            if self.coupled:
-                for sx in (1.0, -1.0):
-                    for sy in (1.0, -1.0):
-                        for sm in (1.0, -1.0):
-                            C[row] = (
-                                (sx * fx + sy * fy) / self.mu + sm * mz / (self.mu * self.rbar) - fz
-                            )
-                            row += 1
-            else:
-                C[row] = mz - self.mu * self.rbar * fz
-                C[row + 1] = -mz - self.mu * self.rbar * fz
-                row += 2
-        iv = dyn.idx_v - 6  # the actuated joints (dyn.joints order) in pinocchio's v
+            row = T["foot_rows"][b]
+            cols = slice(nv + 3 * nvert * b, nv + 3 * nvert * (b + 1))
+            mzc = np.zeros((nvert, 3))
+            mzc[:, 0], mzc[:, 1] = -r[:, 1], r[:, 0]
+            mzc = mzc.ravel()
+            hi[row] = ref.unload[j, i] * _UNLOAD_N_PER_WEIGHT * self.weight
+            if self.yaw_limit:
+                sm = T["yaw_sign"]
+                C[row + 1 : row + 1 + sm.size, cols] += sm[:, None] * mzc[None, :] * T["yaw_scale"]
+            T["mz"][b][cols] = mzc
         t_lo, t_hi = np.empty(na), np.empty(na)
+        iv = self.iv
         t_lo[iv], t_hi[iv] = torque_speed_bounds(self.tau_max, self.v_max, self.qd)
-        C[row:, :nv] = M[6:]
-        C[row:, nv:] = -Jc[:, 6:].T
-        lo[row:] = t_lo - h[6:]
-        hi[row:] = t_hi - h[6:]
-        # ---- cost
+        tr = T["torque_row"]
+        C[tr:, :nv] = M[6:]
+        C[tr:, nv:] = -Jc[:, 6:].T
+        lo[tr:] = t_lo - h[6:]
+        hi[tr:] = t_hi - h[6:]
+        # ---- cost: the template's constant part (trunk and posture selections, the force
+        # regularisation) plus the rows that move with the state
         e_dcm, p_d = self._dcm(j, com, vcom)
         cdd = ref.omega**2 * (com[:2] - p_d)
         # the pelvis height (not the CoM's: a lagging swing leg would have the QP lift the
@@ -492,54 +456,45 @@ class WholeBodyController:
             + self.kz[0] * (ref.pelvis_z[j] - q[2])
             + self.kz[1] * (ref.pelvis_vel[j] - v_base_z)
         )
-        blocks_A = []
-        blocks_b = []
         sw = self.sw
-
-        def task(Ai: np.ndarray, bi: np.ndarray, wi: float) -> None:
-            Af = np.zeros((Ai.shape[0], n))
-            Af[:, :nv] = Ai
-            blocks_A.append(wi * Af)
-            blocks_b.append(wi * bi)
-
-        task(Jcom[:2], cdd - acom[:2], sw["com"])
-        task(J_base[2:3], np.array([z_acc - drift_base[2]]), sw["com"])
-        for i in (0, 1):
-            if mode[i]:
-                continue
+        nd = T["n_dyn"]
+        Qd = np.zeros((nd, nv))
+        bd = np.empty(nd)
+        Qd[:2] = sw["com"] * Jcom[:2]
+        bd[:2] = sw["com"] * (cdd - acom[:2])
+        Qd[2] = sw["com"] * J_base[2]
+        bd[2] = sw["com"] * (z_acc - drift_base[2])
+        Qd[3] = sw["L"] * Ag_z
+        bd[3] = sw["L"] * (-self.k_L * h_z - dh_z)
+        row = 4
+        kp, kd = self.ks
+        for i in T["swing"]:
             a, Rf = pose[i]
             vf = J6[i] @ v
-            kp, kd = self.ks
-            acc = np.empty(6)
             p_ref = ref.foot_pos[j, i].copy()
             v_ref = ref.foot_vel[j, i].copy()
             dz, vz = self._landing(i)
             p_ref[2] -= dz
             v_ref[2] -= vz
+            acc = np.empty(6)
             acc[:3] = ref.foot_acc[j, i] + kp * (p_ref - a) + kd * (v_ref - vf[:3])
             acc[3:] = kp * pin.log3(ref.foot_R[j, i] @ Rf.T) - kd * vf[3:]
-            task(J6[i], acc - drift[i], sw["swing"])
+            Qd[row : row + 6] = sw["swing"] * J6[i]
+            bd[row : row + 6] = sw["swing"] * (acc - drift[i])
+            row += 6
+        H = T["H"].copy()
+        H[:nv, :nv] += Qd.T @ Qd
+        g = np.zeros(n)
+        g[:nv] = -Qd.T @ bd
         kp, kd = self.kt
         e_R = pin.log3(R.T @ ref.R_base[j])  # base frame
-        St = np.zeros((3, nv))
-        St[:, 3:6] = np.eye(3)
-        task(St, kp * e_R - kd * v[3:6], sw["trunk"])
+        g[3:6] -= sw["trunk"] ** 2 * (kp * e_R - kd * v[3:6])
         kp, kd = self.kq
-        Sq = np.zeros((na, nv))
-        Sq[:, 6:] = np.eye(na)
         # pinocchio's v orders the actuated joints as dyn.idx_v; the reference is in dyn.joints
         qdd_post = np.empty(na)
         qdd_post[iv] = ref.qdd[j] + kp * (ref.q[j] - q_meas) + kd * (ref.qd[j] - self.qd)
-        task(Sq, qdd_post, sw["posture"])
-        task(Ag_z[None, :], np.array([-self.k_L * h_z - dh_z]), sw["L"])
-        Areg = np.zeros((nf, n))
-        Areg[:, nv:] = np.eye(nf) * sw["f"]
-        blocks_A.append(Areg)
-        blocks_b.append(np.zeros(nf))
-        Q = np.vstack(blocks_A)
-        H = Q.T @ Q
-        H[np.diag_indices(nv)] += _REG_QDD
-        g = -Q.T @ np.concatenate(blocks_b)
+        g[6:nv] -= sw["posture"] ** 2 * qdd_post
+        yaw_rows = [(T["mz"][b], T["fz"][b]) for b in range(len(feet))]
         t2 = time.perf_counter()
         x, ok = self._qp_solve(mode, H, g, A, bvec, C, lo, hi)
         t3 = time.perf_counter()
@@ -551,7 +506,8 @@ class WholeBodyController:
             tau_v = M[6:] @ qdd + h[6:] - Jc[:, 6:].T @ f
             tau = np.empty(na)
             tau[:] = tau_v[iv]  # reorder: dyn.idx_v → dyn.joints
-            self.tau = np.clip(tau, -self.tau_max, self.tau_max)  # rounding of the QP's bound
+            # the QP's bound holds to its tolerance: clip the rounding
+            self.tau = np.minimum(np.maximum(tau, -self.tau_max), self.tau_max)
             for b, i in enumerate(feet):
                 mzr, fzr = yaw_rows[b]
                 mz_i, fz_i = float(mzr @ x), float(fzr @ x)
@@ -569,6 +525,91 @@ class WholeBodyController:
         log["zmp_desired"][k] = p_d
         log["contact"][k] = mode
 
+    def _template(self, mode: tuple[bool, bool]) -> dict:
+        """The parts of the QP of a contact mode that do not move with the state (cached):
+        sizes, the friction pyramids and f_z bounds, the unloading and yaw rows' force
+        coefficients, and the cost's constant Hessian (trunk and posture selections, the
+        force and q̈ regularisations)."""
+        T = self._templates.get(mode)
+        if T is not None:
+            return T
+        feet = [i for i in (0, 1) if mode[i]]
+        nv, na, nvert = self.nv, self.na, self.nvert
+        nf = 3 * nvert * len(feet)
+        n = nv + nf
+        n_yaw = (8 if self.coupled else 2) if self.yaw_limit else 0
+        n_fric = 5 * nvert * len(feet)
+        n_in = n_fric + (1 + n_yaw) * len(feet) + na
+        C = np.zeros((n_in, n))
+        lo = np.full(n_in, -_INF)
+        hi = np.zeros(n_in)
+        row = 0
+        for b in range(len(feet)):
+            for v_i in range(nvert):
+                c0 = nv + 3 * (nvert * b + v_i)
+                C[row, c0 + 2] = 1.0
+                lo[row], hi[row] = self.fmin, _INF
+                for sgn, ax in ((1.0, 0), (-1.0, 0), (1.0, 1), (-1.0, 1)):
+                    row += 1
+                    C[row, c0 + ax] = sgn
+                    C[row, c0 + 2] = -self.mu_p
+                row += 1
+        mu, rb = self.mu, self.rbar
+        if self.coupled:  # ±F_x/μ ± F_y/μ ± M_z/(μ r̄) ≤ N
+            signs = np.array([(a, b_, c) for a in (1, -1) for b_ in (1, -1) for c in (1, -1)])
+            yaw_sign, yaw_scale = signs[:, 2].astype(float), 1.0 / (mu * rb)
+        else:  # ±M_z ≤ μ r̄ N
+            signs = None
+            yaw_sign, yaw_scale = np.array([1.0, -1.0]), 1.0
+        foot_rows, mz, fz = [], [], []
+        for b in range(len(feet)):
+            c0 = nv + 3 * nvert * b
+            fzb = np.zeros(n)
+            fzb[c0 + 2 : c0 + 3 * nvert : 3] = 1.0
+            fxb = np.zeros(n)
+            fxb[c0 : c0 + 3 * nvert : 3] = 1.0
+            fyb = np.zeros(n)
+            fyb[c0 + 1 : c0 + 3 * nvert : 3] = 1.0
+            foot_rows.append(row)
+            C[row] = fzb  # the unloading before a lift-off: Σ f_z ≤ its bound
+            row += 1
+            if self.yaw_limit:
+                for m in range(n_yaw):
+                    if signs is None:
+                        C[row] = -mu * rb * fzb
+                    else:
+                        C[row] = (signs[m, 0] * fxb + signs[m, 1] * fyb) / mu - fzb
+                    row += 1
+            mz.append(np.zeros(n))
+            fz.append(fzb)
+        swing = [i for i in (0, 1) if not mode[i]]
+        w2 = {k: v * v for k, v in self.sw.items()}
+        H = np.zeros((n, n))
+        H[3:6, 3:6] += w2["trunk"] * np.eye(3)
+        H[6:nv, 6:nv] += w2["posture"] * np.eye(na)
+        H[nv:, nv:] += w2["f"] * np.eye(nf)
+        H[np.diag_indices(nv)] += _REG_QDD
+        A = np.zeros((6 + 6 * len(feet), n))
+        T = {
+            "feet": feet,
+            "swing": swing,
+            "n": n,
+            "A": A,
+            "C": C,
+            "lo": lo,
+            "hi": hi,
+            "H": H,
+            "foot_rows": foot_rows,
+            "torque_row": row,
+            "yaw_sign": yaw_sign,
+            "yaw_scale": yaw_scale,
+            "mz": mz,
+            "fz": fz,
+            "n_dyn": 4 + 6 * len(swing),
+        }
+        self._templates[mode] = T
+        return T
+
     def _dcm(self, j: int, com: np.ndarray, vcom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The DCM error e and the desired ZMP p_d of the module docstring."""
         ref, w = self.ref, self.ref.omega
@@ -577,7 +618,7 @@ class WholeBodyController:
         e = xi - xi_ref
         self.dcm_int += e * self.dt * self.every
         lim = 0.05 / max(self.k_i, 1e-9)  # the integral's share of p_d stays within 5 cm
-        np.clip(self.dcm_int, -lim, lim, out=self.dcm_int)
+        np.minimum(np.maximum(self.dcm_int, -lim, out=self.dcm_int), lim, out=self.dcm_int)
         p_d = ref.zmp[j] + (1.0 + self.k_dcm) * e + self.k_i * self.dcm_int
         return e, p_d
 
@@ -603,19 +644,22 @@ class WholeBodyController:
 
 def wbc_metrics(ctrl: WholeBodyController, log: dict[str, np.ndarray], loaded: np.ndarray, n: int):
     """The whole-body controller's own metrics over the ``n`` steps simulated: the share of
-    control steps at which a stance sole's yaw bound was active (|M_z| ≥ 99 % of it), of those
-    whose QP failed (the last torques held), and the time per control step of the estimator,
+    QP solves at which a stance sole's yaw bound was active (|M_z| ≥ 99 % of it), of those that
+    failed (the last torques held), and the time per control step of the estimator,
     the model update and the QP, s (medians are the benchmark's: ``benchmarks/bench_sim.py``).
     ``loaded``: (n, 2) the pads' ground-truth contact, for the yaw share among loaded feet."""
-    contact = log["contact"][:n]
-    active = log["yaw_bound_active"][:n]
+    ticks = log["qp_tick"][:n]  # the control steps that solved the QP (sim.wbc.qp_every)
+    contact = log["contact"][:n][ticks]
+    active = log["yaw_bound_active"][:n][ticks]
     steps = max(n, 1)
     return {
-        "wbc_yaw_bound_active_share": float(np.mean(np.any(active, axis=1))),
+        "wbc_yaw_bound_active_share": float(np.mean(np.any(active, axis=1)))
+        if active.size
+        else 0.0,
         "wbc_yaw_bound_active_share_of_stance": float(
             np.sum(active) / max(int(np.sum(contact)), 1)
         ),
-        "wbc_qp_failed_share": float(np.mean(log["qp_failed"][:n])),
+        "wbc_qp_failed_share": float(np.sum(log["qp_failed"][:n]) / max(int(np.sum(ticks)), 1)),
         "wbc_qp_failures": int(ctrl.qp_failures),
         "wbc_time_estimator_s": ctrl.timing["estimator"] / steps,
         "wbc_time_model_s": ctrl.timing["model"] / steps,
