@@ -15,7 +15,7 @@ from antislip.sim import simulate
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 # the QP's own feasibility tolerance on its constraints (DAQP's primal tolerance is 1e-6 on
-# rows scaled in N and N*m; measured worst excess over these walks: < 1e-9 N*m)
+# rows scaled in N and N*m; measured worst excess on the 2-step walk: 3.9e-9 N*m)
 QP_TOL_NM = 1e-6
 
 
