@@ -142,6 +142,8 @@ done
 # the paper's 1/6 leg-mass claim
 antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"
+# the whole-body controller against the stabilizer on the example robots
+python docs/results/wbc_robots.py --out "$R/wbc_robots"
 # sim.npz files are not kept in git (large): metrics.json is what the docs and tests read
 find "$R" -name sim.npz -delete
 # The spreads (spread.json) need a second environment: see docs/results/spread.py
