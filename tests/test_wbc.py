@@ -120,3 +120,14 @@ def test_the_g1_walks_at_a_1_s_cycle_under_wbc_and_falls_under_the_stabilizer():
     assert m["max_mz_ratio"] < 1.0  # the soles never reached μ_s N r̄
     assert m["total_foot_yaw_slip_deg"] < 1.0
     assert simulate(plan(cfg)).fell
+
+
+def test_wbc_drives_the_waist_with_the_legs():
+    """With ``robot.waist_yaw`` the waist is one of the QP's actuated joints (its encoder read,
+    its torque commanded): the angular-momentum task turns the upper body against the swing."""
+    cfg = load_config(overrides={"gait.steps": 1, "sim.control": "wbc", "robot.waist_yaw": True})
+    r = simulate(plan(cfg))
+    assert r.metrics["completed"]
+    tau_w = r.controller["tau"][:, 12]
+    assert np.max(np.abs(tau_w)) > 0.1  # N*m: the waist works
+    np.testing.assert_allclose(r.waist["torque"], tau_w[: r.t.size], atol=1e-9)  # delivered
