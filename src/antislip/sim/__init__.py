@@ -12,6 +12,8 @@
 - :mod:`~antislip.sim.estimator`: the floating-base estimator (leg odometry + IMU);
 - :mod:`~antislip.sim.controllers`: the controller interface and open-loop playback;
   :mod:`~antislip.sim.stabilizer`: the balance stabilizer (DCM, admittances, landing);
+  :mod:`~antislip.sim.wbc`: the torque-level whole-body QP controller (``sim.control: wbc``)
+  on :mod:`~antislip.sim.dynamics`, pinocchio's model of the simulated robot;
 - :mod:`~antislip.sim.metrics`: the metrics, pure numpy (imports no MuJoCo);
 - :mod:`~antislip.sim.simulation`: ``simulate(plan) -> SimResult``, the loop that joins them;
 - :mod:`~antislip.sim.inverse`: MuJoCo inverse dynamics of a plan (floor wrench, feed-forward).

@@ -1,12 +1,14 @@
 """Controllers behind one small interface, and the joint reference they share.
 
-Every controller turns, at each control step, the robot's sensors into one actuator target per
-joint, and says which plan sample it is playing (:class:`Controller`). Two implement it:
+Every controller turns, at each control step, the robot's sensors into one actuator command per
+joint, and says which plan sample it is playing (:class:`Controller`). Three implement it:
 
 - :class:`OpenLoopPlayback` (``sim.control: open_loop``): the paper's verification. The plan's
   joint trajectory is replayed through the servos, whatever the sensors say;
 - :class:`antislip.sim.stabilizer.Stabilizer` (``sim.control: stabilized``): a balance
-  stabilizer that reads the IMU, the F/T sensors and the encoders.
+  stabilizer that reads the IMU, the F/T sensors and the encoders;
+- :class:`antislip.sim.wbc.WholeBodyController` (``sim.control: wbc``): joint torques from one
+  QP per step, on the same sensors (torque drives, ``sim.actuation: torque``).
 
 Servo targets
 -------------

@@ -14,7 +14,9 @@ The loop, at the plan's period (one MuJoCo step per control step)::
 - :mod:`antislip.sim.metrics` turns the ground truth into the metrics (pure numpy).
 
 ``sim.control: stabilized`` (the default) closes the loop on the robot's sensors only;
-``open_loop`` replays the plan through the servos as the paper does. A fall or a MuJoCo
+``open_loop`` replays the plan through the servos as the paper does; ``wbc`` closes it on the
+same sensors with the torque-level whole-body controller of :mod:`antislip.sim.wbc` (torque
+drives; its own metrics ``wbc_*``, :func:`antislip.sim.wbc.wbc_metrics`). A fall or a MuJoCo
 instability ends the run without raising (``fell``, ``unstable``, and ``completed: false`` in
 the metrics); the arrays then cover the steps simulated. Reruns are bit-identical (fresh model
 and data, seeded noise).
@@ -190,7 +192,7 @@ def simulate(
             default ``sim.feedforward``.
         compensate_pads: with ``inverse_dynamics``, also lengthen each loaded leg by its pads'
             planned compression; ignored with ``none``; default ``sim.compensate_pads``.
-        control: ``stabilized`` or ``open_loop``; default ``sim.control``.
+        control: ``stabilized``, ``open_loop`` or ``wbc``; default ``sim.control``.
         progress: called with the fraction of the plan played (0..1) every 100 steps and at
             the end.
 

@@ -23,15 +23,20 @@ Constraints (hard)
   approximation of the coupled force-moment limit (the ellipsoid of
   :func:`antislip.limit_surface.ellipse_yaw_moment`);
 - every actuated joint's torque τ = M_a q̈ + h_a − Σ J_{i,a}ᵀ f_i within the drive's
-  torque-speed limit at the measured speed (:func:`antislip.sim.plant.torque_speed_bounds`).
+  torque-speed limit at the measured speed (:func:`antislip.sim.plant.torque_speed_bounds`);
+- a foot's normal force, over the double support before its lift-off, below a bound that
+  falls linearly from 1.5 m g to 0 (:attr:`WbcReference.unload`): the load has left it when
+  it lifts.
 
 Tasks (weighted least squares; gains are accelerations per metre or radian, ``sim.wbc``)
 ---------------------------------------------------------------------------------------
 - **CoM: the DCM law** (Englsberger et al. 2015, with an integral term as in Caron et al.
   2019's LIPM walking controller). With ω = √(g/z_c) of the plan's CoM height,
   ξ = c + ċ/ω, e = ξ − ξ_ref: p_d = p_ref + (1 + k) e + k_i ∫e dt and c̈_xy = ω²(c − p_d),
-  so that ė = −kω e; the CoM height by a PD. c_ref is the plan's whole-body CoM (pinocchio's
-  forward kinematics of the plan's pelvis and joints), p_ref = c_ref − c̈_ref/ω² its LIPM ZMP;
+  so that ė = −kω e. c_ref is the plan's whole-body CoM (pinocchio's forward kinematics of the
+  plan's pelvis and joints), p_ref = c_ref − c̈_ref/ω² its LIPM ZMP;
+- the pelvis height by a PD (not the CoM's: a lagging swing leg would have the QP lift the
+  pelvis to put the CoM where the planned leg would have it);
 - the swing foot's pose (position and orientation PD on the plan's ankle);
 - the trunk's orientation (upright, the plan's trunk yaw);
 - the posture: the plan's joint angles (low weight: it fixes the null space);
@@ -40,8 +45,11 @@ Tasks (weighted least squares; gains are accelerations per metre or radian, ``si
 - small regularisation of q̈ and of f (scaled by m g).
 
 Contacts follow the plan's support phases; a foot the plan puts down becomes a contact when
-its F/T sensor reads its load (the estimator's contact flag), and stays a swing foot (tracking
-its planned landing) until then.
+its F/T sensor reads its load (the estimator's contact flag), and stays a swing foot until
+then, descending below its planned landing at ``sim.stabilizer.landing_speed`` (up to
+``landing_depth_max``); a swing foot loaded within 50 ms of its planned touchdown is a contact
+at once. The QP runs every ``sim.wbc.qp_every`` control steps (2: 500 Hz), the torques held
+between.
 
 Solver: DAQP (Arnström, Bemporad & Axehill 2022), a dual active-set solver for small dense
 QPs: it returns the exact solution of the active set, in a few tens of microseconds on these
@@ -54,6 +62,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import daqp
 import numpy as np
@@ -86,6 +95,7 @@ _QP_ITER_LIMIT = 1000
 _EARLY_S = 0.05  # [s] a swing foot loaded this close to its planned touchdown is a contact
 
 
+@dataclass(frozen=True)
 class WbcReference:
     """The plan's references for the whole-body controller, per plan sample (N).
 
@@ -107,8 +117,26 @@ class WbcReference:
             the load has left the foot when it lifts.
     """
 
-    def __init__(self, **kw) -> None:
-        self.__dict__.update(kw)
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    R_base: np.ndarray
+    com: np.ndarray
+    com_vel: np.ndarray
+    com_acc: np.ndarray
+    foot_pos: np.ndarray
+    foot_vel: np.ndarray
+    foot_acc: np.ndarray
+    foot_R: np.ndarray
+    omega: float
+    zmp: np.ndarray
+    support: np.ndarray
+    down: np.ndarray
+    until_down: np.ndarray
+    unload: np.ndarray
+    pelvis_z: np.ndarray
+    pelvis_vel: np.ndarray
+    pelvis_acc: np.ndarray
 
 
 def _rate(x: np.ndarray, dt: float) -> np.ndarray:
