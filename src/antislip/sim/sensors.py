@@ -57,7 +57,7 @@ class SensorReading:
     acc_m_s2: np.ndarray  # (3,)
     force_n: np.ndarray  # (2, 3)
     torque_nm: np.ndarray  # (2, 3)
-    q_rad: np.ndarray  # (12,)
+    q_rad: np.ndarray  # (12,); (13,) with the waist's encoder under torque drives
 
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -108,7 +108,8 @@ class SimResult:
         metrics: scalar results (:mod:`antislip.sim.metrics` and :func:`simulate`).
         waist: with ``robot.waist_yaw``, the waist yaw joint's ``q`` (n,) and ``q_ref`` (n,)
             (rad, φ and the plan's φ_ref at ``plan_index``), ``target`` (n,) (the servo target
-            sent, before the driver's saturation, rad) and ``torque`` (n,) (N*m); else empty.
+            sent, before the driver's saturation, rad; under ``wbc`` the torque commanded,
+            N*m) and ``torque`` (n,) (N*m); else empty.
     """
 
     t: np.ndarray
