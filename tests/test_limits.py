@@ -62,3 +62,14 @@ def test_landing_phase_lengthens_the_cycle_by_its_time():
     assert on.step_cycle_bound_s == pytest.approx(on.t_swing_bound_s / (1 - r))
     # the default gait: 0.566 s (the paper's 0.528 s + 7 %), 2.80 km/h
     assert on.step_cycle_bound_s == pytest.approx(0.566, abs=1e-3)
+
+
+def test_the_sole_reaches_its_polygon_towards_the_other_foot():
+    """The replanner's foot clearance: a rectangle's half width; a polygon's own inner edge, not
+    its bounding box's (the G1's sole is 6 cm wide, its default bounding width 15 cm)."""
+    from antislip.config import SoleConfig
+    from antislip.limits import sole_inner_reach
+
+    assert sole_inner_reach(SoleConfig(length=0.2, width=0.1)) == pytest.approx(0.05)
+    poly = [(-0.05, -0.02), (0.12, -0.03), (0.12, 0.03), (-0.05, 0.04)]
+    assert sole_inner_reach(SoleConfig(polygon=poly)) == pytest.approx(0.03)

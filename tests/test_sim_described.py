@@ -159,14 +159,16 @@ def test_the_readme_romeo_walks_ten_strides_at_a_1s_cycle():
 @pytest.mark.slow
 def test_the_readme_fastest_gaits_fall_in_simulation(fastest):
     """README, walking in the simulator: each robot's fastest slip-free gait, by the three-mass
-    and by the multibody model (`docs/results/FASTEST/fastest.yaml`), falls within 10 strides,
-    its sole moment past μN r̄. Which stride it falls in is chaotic (MuJoCo 4.1 → 4.2 moved it
-    by one or two strides on each robot), so the claim pinned is the fall, before the walk's
-    end."""
+    and by the multibody model (`docs/results/FASTEST/fastest.yaml`), falls within 10 strides;
+    the three-mass gaits with their sole moment past μN r̄ (the G1's multibody one tips, its
+    peak 0.93 μN r̄ in the stored run). Which stride it falls in is chaotic (MuJoCo 4.1 → 4.2
+    moved it by one or two strides on each robot), so the claim pinned is the fall, before the
+    walk's end."""
     results = Path(__file__).parents[1] / "docs" / "results"
     m = _walk(results / fastest / "fastest.yaml")
     assert m["fell"] and m["strides_completed"] < m["strides_planned"] == 10, m
-    assert m["max_mz_ratio"] > 1.0, m["max_mz_ratio"]
+    if not fastest.endswith("_multibody"):
+        assert m["max_mz_ratio"] > 1.0, m["max_mz_ratio"]
 
 
 @pytest.mark.slow

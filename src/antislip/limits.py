@@ -38,7 +38,7 @@ from .swing import (
     min_swing_time_constant,
 )
 
-__all__ = ["GaitLimits", "gait_limits", "sole_mean_radius", "sole_polygon"]
+__all__ = ["GaitLimits", "gait_limits", "sole_inner_reach", "sole_mean_radius", "sole_polygon"]
 
 
 def sole_polygon(sole: SoleConfig) -> np.ndarray:
@@ -47,6 +47,14 @@ def sole_polygon(sole: SoleConfig) -> np.ndarray:
         return np.asarray(sole.polygon, dtype=float)
     a, b = sole.length / 2, sole.width / 2
     return np.array([[-a, -b], [a, -b], [a, b], [-a, b]])
+
+
+def sole_inner_reach(sole: SoleConfig) -> float:
+    """How far the sole reaches from the ankle towards the other foot, m: −min y of the left
+    sole's outline (the right sole is its mirror image). Two soles clear each other when their
+    ankles are at least twice this apart in y. A rectangle's half width; for a polygon, what
+    the polygon reaches, not its bounding box's width."""
+    return float(-np.min(sole_polygon(sole)[:, 1]))
 
 
 def sole_mean_radius(sole: SoleConfig) -> float:

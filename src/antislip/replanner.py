@@ -80,7 +80,7 @@ import scipy.signal
 from . import _replan_kernels as _k
 from .errors import ConfigError, InfeasibleGait
 from .footsteps import DOUBLE, Swing, Timeline, _knot_xy, move_footholds
-from .limits import sole_polygon
+from .limits import sole_inner_reach, sole_polygon
 from .lipm import mz_pend
 from .planner import SERIES, GaitPlan, _flat_hip_and_joints, _hip_and_joints
 from .swing import (
@@ -415,7 +415,7 @@ def _replan_walk_plain(
                 "phase no longer moves)",
             )
         tl2 = move_footholds(tl, first, fh) if fh.shape[0] else tl
-        half = 0.5 * r.sole.width
+        half = sole_inner_reach(r.sole)  # the polygon's, not its bounding box's
         for i in range(first, len(swings)):
             sw = tl2.swings[i]
             side = 1.0 if sw.leg == 0 else -1.0  # the left foot lands left of its support
@@ -426,7 +426,7 @@ def _replan_walk_plain(
                     float(sw.p_support[1] + side * 2 * half),
                     "m",
                     f"the {('left', 'right')[sw.leg]} sole would overlap the support sole "
-                    f"(sole width {r.sole.width:g} m)",
+                    f"(each sole reaches {half:g} m towards the other)",
                 )
     else:
         tl2 = tl
@@ -949,7 +949,7 @@ def _replan_walk_fast(
             tl2 = move_footholds(tl, first, fh)
         else:
             tl2 = _moved_swings(tl, first, fh)
-        half = 0.5 * r.sole.width
+        half = sole_inner_reach(r.sole)  # the polygon's, not its bounding box's
         for i in range(first, len(swings)):
             sw = tl2.swings[i]
             side = 1.0 if sw.leg == 0 else -1.0
@@ -960,7 +960,7 @@ def _replan_walk_fast(
                     float(sw.p_support[1] + side * 2 * half),
                     "m",
                     f"the {('left', 'right')[sw.leg]} sole would overlap the support sole "
-                    f"(sole width {r.sole.width:g} m)",
+                    f"(each sole reaches {half:g} m towards the other)",
                 )
     else:
         tl2 = tl
