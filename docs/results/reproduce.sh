@@ -144,6 +144,7 @@ antislip sweep examples/leg_mass_sweep.yaml --out "$R/leg_mass" --quiet
 antislip legmass "$R/leg_mass"
 # the whole-body controller against the stabilizer on the example robots
 python docs/results/wbc_robots.py --out "$R/wbc_robots"
+antislip faults --control wbc --out "$R/faults_wbc" --quiet
 # sim.npz files are not kept in git (large): metrics.json is what the docs and tests read
 find "$R" -name sim.npz -delete
 # The spreads (spread.json) need a second environment: see docs/results/spread.py
