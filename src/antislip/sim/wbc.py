@@ -419,7 +419,7 @@ class WholeBodyController:
         drift = [
             pin.getFrameClassicalAcceleration(model, data, f, _LWA).vector for f in dyn.foot_frames
         ]
-        acom = pin.centerOfMass(model, data, q, v, self.a0)
+        pin.centerOfMass(model, data, q, v, self.a0)  # its drift: data.acom
         acom = data.acom[0].copy()
         pin.computeCentroidalMomentumTimeVariation(model, data, q, v, self.a0)
         dh_z = float(data.dhg.angular[2])
